@@ -1,0 +1,44 @@
+# The two commands of the README:
+#   make train   - create .venv on first use, then train GSRL's default run on PointMaze-U
+#   make test    - create .venv on first use, then run the test suite (slow tests excluded)
+# Both are idempotent: the venv is rebuilt only when pyproject.toml changes.
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.gsrl-installed
+# torch is pinned in the same pip call as the package: an unpinned torch pulls a CUDA build.
+TORCH  := torch==2.13.0
+EXTRAS ?= dev
+ARGS   ?=
+
+.PHONY: setup train test test-slow lint bench clean-venv
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[$(EXTRAS)]" "$(TORCH)"
+	@touch $(STAMP)
+
+train: $(STAMP)
+	$(BIN)/gsrl train --env PointMaze-U $(ARGS)
+
+# pytest exit code 5 ("no tests collected") is turned into a loud failure, never a pass.
+test: $(STAMP)
+	@$(BIN)/python -m pytest $(ARGS); rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests - failing" >&2; exit 1; fi; \
+	exit $$rc
+
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -m slow $(ARGS)
+
+lint: $(STAMP)
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/mypy
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/throughput.py $(ARGS)
+
+clean-venv:
+	rm -rf $(VENV)

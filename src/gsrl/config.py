@@ -1,0 +1,360 @@
+"""Run configuration: one dataclass of hyper-parameters, one line of help per field.
+
+The defaults are the paper's DDPG + HER settings (App. F.3) where the paper gives them.
+A configuration is built from defaults, then an optional YAML file, then ``--set key=value``
+overrides; every step is validated, and a bad key or value raises :class:`ConfigError` with a
+one-line message naming the key, the value and what is allowed.
+
+Nested sections use dotted keys: ``--set dqn.exploration_fraction=0.3``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, get_args, get_origin
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A configuration key or value is not allowed (the message is one line)."""
+
+
+ALGOS = ("her",)
+BACKBONES = ("auto", "ddpg", "td3", "sac", "dqn")
+
+
+@dataclass
+class DQNConfig:
+    """Settings used only by the DQN backbone (discrete actions)."""
+
+    exploration_fraction: float = 0.3
+    """fraction of training over which epsilon decays linearly"""
+    exploration_initial_eps: float = 1.0
+    """initial epsilon of the epsilon-greedy behaviour policy"""
+    exploration_final_eps: float = 0.05
+    """final epsilon of the epsilon-greedy behaviour policy"""
+    target_update_interval: int = 500
+    """env steps between hard target-network updates"""
+
+
+@dataclass
+class TrainConfig:
+    """Everything one training run needs (CleanRL style: one field, one line of help)."""
+
+    env: str = "PointMaze-U"
+    """environment id (see `gsrl envs`)"""
+    algo: str = "her"
+    """method: her"""
+    backbone: str = "auto"
+    """off-policy learner: auto (ddpg for continuous, dqn for discrete actions), ddpg, td3, sac, dqn"""
+    steps: int = 100_000
+    """total environment steps"""
+    seed: int = 0
+    """random seed (numpy, torch, envs)"""
+
+    # --- backbone, paper App. F.3 ---
+    learning_rate: float = 5e-4
+    """Adam learning rate of actor and critic (F.3: 5e-4)"""
+    net_arch: tuple[int, ...] = (256, 256, 256)
+    """hidden layers of actor and critic, ReLU (F.3: 3 x 256)"""
+    batch_size: int = 256
+    """minibatch size (F.3: 256)"""
+    gamma: float = 0.98
+    """discount factor (HER benchmark setting)"""
+    tau: float = 0.02
+    """soft target update rate, 1 - polyak (F.3: polyak 0.98)"""
+    buffer_size: int = 1_000_000
+    """replay buffer capacity in transitions (HER benchmark: 1e6)"""
+    learning_starts: int = 1000
+    """env steps of uniformly random actions before learning starts (>= one episode)"""
+    gradient_steps: int = 50
+    """gradient steps after each collected episode (F.3: 50 batches per trajectory)"""
+    action_noise: float = 0.2
+    """std of additive Gaussian action noise, in units of the action range (F.3: 0.2)"""
+    random_action_prob: float = 0.2
+    """probability of a uniformly random action (F.3: 0.2)"""
+
+    # --- HER ---
+    n_sampled_goal: int = 4
+    """HER virtual goals per real transition (4 -> relabel probability 0.8, F.3)"""
+    goal_selection_strategy: str = "future"
+    """HER relabelling strategy: future, final, episode"""
+
+    dqn: DQNConfig = field(default_factory=DQNConfig)
+    """DQN-only settings"""
+
+    # --- evaluation and bookkeeping ---
+    eval_freq: int = 5000
+    """env steps between evaluations on the evaluation goal"""
+    eval_episodes: int = 10
+    """episodes per evaluation (deterministic actions, success at the last step)"""
+    threads: int = 1
+    """torch CPU threads (1 measured fastest per run on 2 cores; see README)"""
+    progress_bar: bool = True
+    """show a progress bar while training"""
+    device: str = "cpu"
+    """torch device"""
+
+    def validate(self) -> TrainConfig:
+        """Check value ranges; raise :class:`ConfigError` naming the first bad value."""
+        _check_choice("algo", self.algo, ALGOS)
+        _check_choice("backbone", self.backbone, BACKBONES)
+        _check_choice("goal_selection_strategy", self.goal_selection_strategy,
+                      ("future", "final", "episode"))
+        for name in ("steps", "batch_size", "buffer_size", "eval_freq", "eval_episodes", "threads",
+                     "n_sampled_goal"):
+            _check_range(name, getattr(self, name), low=1)
+        for name in ("learning_starts", "gradient_steps", "seed"):
+            _check_range(name, getattr(self, name), low=0)
+        _check_range("learning_rate", self.learning_rate, low=0.0, low_open=True)
+        _check_range("gamma", self.gamma, low=0.0, high=1.0, high_open=False)
+        _check_range("tau", self.tau, low=0.0, high=1.0, low_open=True)
+        _check_range("action_noise", self.action_noise, low=0.0)
+        _check_range("random_action_prob", self.random_action_prob, low=0.0, high=1.0)
+        if not self.net_arch or any(n < 1 for n in self.net_arch):
+            raise ConfigError(f"net_arch={list(self.net_arch)}: need one or more layer sizes >= 1")
+        d = self.dqn
+        _check_range("dqn.exploration_fraction", d.exploration_fraction, low=0.0, high=1.0)
+        _check_range("dqn.exploration_initial_eps", d.exploration_initial_eps, low=0.0, high=1.0)
+        _check_range("dqn.exploration_final_eps", d.exploration_final_eps, low=0.0, high=1.0)
+        _check_range("dqn.target_update_interval", d.target_update_interval, low=1)
+        return self
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (tuples as lists), suitable for YAML/JSON."""
+        return _plain(dataclasses.asdict(self))
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _check_choice(name: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ConfigError(f"{name}={value!r} is not allowed; choose one of: {', '.join(allowed)}")
+
+
+def _check_range(name: str, value: float, low: float | None = None, high: float | None = None,
+                 low_open: bool = False, high_open: bool = False) -> None:
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{name}={value} must be a finite number")
+    bad_low = low is not None and (value <= low if low_open else value < low)
+    bad_high = high is not None and (value >= high if high_open else value > high)
+    if bad_low or bad_high:
+        lo = "" if low is None else ("(" if low_open else "[") + f"{low}"
+        hi = "" if high is None else f"{high}" + (")" if high_open else "]")
+        if low is not None and high is not None:
+            allowed = f"in {lo}, {hi}"
+        elif low is not None:
+            allowed = f"{'>' if low_open else '>='} {low}"
+        else:
+            allowed = f"{'<' if high_open else '<='} {high}"
+        raise ConfigError(f"{name}={value} is out of range; allowed: {allowed}")
+
+
+# --------------------------------------------------------------------------- building configs
+
+def _field_types(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _coerce(key: str, value: Any, tp: Any) -> Any:
+    """Convert ``value`` (from YAML or a ``--set`` string) to type ``tp`` or raise ConfigError."""
+    origin = get_origin(tp)
+    if origin is Literal:
+        allowed = get_args(tp)
+        if value not in allowed:
+            raise ConfigError(f"{key}={value!r} is not allowed; choose one of: "
+                              f"{', '.join(map(str, allowed))}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in get_args(tp) if a is not type(None)]
+        if value is None or (isinstance(value, str) and value.lower() in ("none", "null")):
+            return None
+        return _coerce(key, value, args[0])
+    if origin is tuple:
+        (item_tp, *_rest) = get_args(tp)
+        if isinstance(value, str):
+            text = value.strip().strip("[]()")
+            items: list[Any] = [v for v in text.replace(",", " ").split() if v]
+        elif isinstance(value, (list, tuple)):
+            items = list(value)
+        else:
+            raise ConfigError(f"{key}={value!r} must be a list")
+        return tuple(_coerce(key, v, item_tp) for v in items)
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.lower() in ("true", "yes", "1", "on"):
+            return True
+        if isinstance(value, str) and value.lower() in ("false", "no", "0", "off"):
+            return False
+        raise ConfigError(f"{key}={value!r} must be true or false")
+    if tp is int:
+        if isinstance(value, bool):
+            raise ConfigError(f"{key}={value!r} must be an integer")
+        if isinstance(value, int):
+            return value
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        if isinstance(value, str):
+            try:
+                as_float = float(value.replace("_", ""))
+            except ValueError:
+                raise ConfigError(f"{key}={value!r} must be an integer") from None
+            if as_float.is_integer():
+                return int(as_float)
+        raise ConfigError(f"{key}={value!r} must be an integer")
+    if tp is float:
+        if isinstance(value, bool):
+            raise ConfigError(f"{key}={value!r} must be a number")
+        try:
+            result = float(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{key}={value!r} must be a number") from None
+        if not math.isfinite(result):
+            raise ConfigError(f"{key}={value!r} must be a finite number")
+        return result
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}={value!r} must be a string")
+        return value
+    raise ConfigError(f"{key}: unsupported type {tp}")  # pragma: no cover - programming error
+
+
+def apply_overrides(config: Any, overrides: dict[str, Any], prefix: str = "") -> Any:
+    """Return a copy of dataclass ``config`` with ``overrides`` (possibly nested dicts or dotted
+    keys) applied and type-checked.
+
+    :param config: a dataclass instance (e.g. :class:`TrainConfig`)
+    :param overrides: ``{"steps": 1000, "dqn.exploration_fraction": "0.2"}`` or nested dicts
+    :param prefix: dotted path of ``config`` inside the root config (for error messages)
+    :raises ConfigError: unknown key or value of the wrong type
+    """
+    types_ = _field_types(type(config))
+    changes: dict[str, Any] = {}
+    nested: dict[str, dict[str, Any]] = {}
+    for raw_key, value in overrides.items():
+        if not isinstance(raw_key, str):
+            raise ConfigError(f"{prefix}{raw_key!r}: keys must be strings")
+        head, _, rest = raw_key.partition(".")
+        full = f"{prefix}{head}"
+        if head not in types_:
+            known = ", ".join(sorted(types_))
+            raise ConfigError(f"unknown config key {full!r}; known keys: {known}")
+        tp = types_[head]
+        if dataclasses.is_dataclass(tp):
+            if rest:
+                nested.setdefault(head, {})[rest] = value
+            elif isinstance(value, dict):
+                nested.setdefault(head, {}).update(value)
+            else:
+                raise ConfigError(f"{full} is a section; set its keys, e.g. {full}.<key>=...")
+        elif rest:
+            raise ConfigError(f"unknown config key {prefix}{raw_key!r}: {full} has no sub-keys")
+        else:
+            changes[head] = _coerce(full, value, tp)
+    for head, sub in nested.items():
+        changes[head] = apply_overrides(getattr(config, head), sub, prefix=f"{prefix}{head}.")
+    return dataclasses.replace(config, **changes)
+
+
+def parse_set_options(items: list[str]) -> dict[str, str]:
+    """Parse ``["a=1", "b.c=x"]`` into ``{"a": "1", "b.c": "x"}``.
+
+    :raises ConfigError: an item without ``=``
+    """
+    result: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set {item!r}: expected key=value")
+        result[key.strip()] = value.strip()
+    return result
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML mapping of config keys.
+
+    :raises ConfigError: missing file, malformed YAML, or not a mapping
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"config file {str(p)!r} does not exist")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError(f"config file {str(p)!r} is not valid YAML: {first}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {str(p)!r} must hold a mapping of keys, "
+                          f"not {type(data).__name__}")
+    return data
+
+
+def build_config(file: str | Path | None = None, sets: list[str] | None = None,
+                 **fields: Any) -> TrainConfig:
+    """Defaults, then the YAML ``file``, then explicit ``fields`` (CLI flags), then ``sets``.
+
+    :param file: optional YAML config file
+    :param sets: ``key=value`` strings (``--set``)
+    :param fields: explicit values (``None`` values are ignored)
+    :return: a validated :class:`TrainConfig`
+    """
+    config = TrainConfig()
+    if file is not None:
+        config = apply_overrides(config, load_yaml(file))
+    explicit = {k: v for k, v in fields.items() if v is not None}
+    if explicit:
+        config = apply_overrides(config, explicit)
+    if sets:
+        config = apply_overrides(config, parse_set_options(sets))
+    return config.validate()
+
+
+def config_help() -> list[tuple[str, str, str]]:
+    """``(key, default, help)`` for every config key, from the field docstrings' defaults."""
+    rows: list[tuple[str, str, str]] = []
+    docs = _field_docs()
+
+    def walk(obj: Any, prefix: str) -> None:
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            if dataclasses.is_dataclass(value):
+                walk(value, f"{prefix}{f.name}.")
+            else:
+                rows.append((f"{prefix}{f.name}", repr(_plain(value)),
+                             docs.get(f"{prefix}{f.name}", "")))
+
+    walk(TrainConfig(), "")
+    return rows
+
+
+def _field_docs() -> dict[str, str]:
+    """Field help strings: the string literal under each field in this module's source."""
+    import ast
+    import inspect
+
+    docs: dict[str, str] = {}
+    tree = ast.parse(inspect.getsource(__import__(__name__, fromlist=["_"])))
+    sections = {"TrainConfig": "", "DQNConfig": "dqn."}
+    for node in tree.body:
+        if isinstance(node, ast.ClassDef) and node.name in sections:
+            body = node.body
+            for a, b in zip(body, body[1:], strict=False):
+                if (isinstance(a, ast.AnnAssign) and isinstance(a.target, ast.Name)
+                        and isinstance(b, ast.Expr) and isinstance(b.value, ast.Constant)):
+                    docs[sections[node.name] + a.target.id] = str(b.value.value)
+    return docs

@@ -1,0 +1,75 @@
+"""Evaluate a saved run on its evaluation goal (deterministic actions, success at the last
+step), as during training."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+from stable_baselines3.common.evaluation import evaluate_policy
+
+from gsrl.config import ConfigError, TrainConfig, apply_overrides
+from gsrl.proposers.base import EnvGoalProposer
+from gsrl.sb3.agents import ALGO_CLASSES
+from gsrl.train import make_eval_env, make_training_env
+
+
+@dataclass
+class EvalResult:
+    """Success rate and mean episode return over ``episodes`` evaluation episodes."""
+
+    success_rate: float
+    mean_return: float
+    episodes: int
+
+
+def load_run_config(run_dir: str | Path) -> TrainConfig:
+    """Read and validate ``RUN_DIR/config.yaml``.
+
+    :raises ConfigError: missing or malformed file
+    """
+    path = Path(run_dir) / "config.yaml"
+    if not path.is_file():
+        raise ConfigError(f"{str(run_dir)!r} is not a gsrl run directory (no config.yaml)")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError:
+        raise ConfigError(f"{str(path)!r} is not valid YAML") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{str(path)!r} does not hold a configuration mapping")
+    return apply_overrides(TrainConfig(), data).validate()
+
+
+def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = None
+                 ) -> EvalResult:
+    """Load ``RUN_DIR/model.zip`` and evaluate it on the run's evaluation goal.
+
+    :param run_dir: a finished run directory
+    :param episodes: evaluation episodes
+    :param seed: evaluation env seed (default: the run's evaluation seed)
+    """
+    config = load_run_config(run_dir)
+    checkpoint = Path(run_dir) / "model.zip"
+    if not checkpoint.is_file():
+        raise ConfigError(f"{str(run_dir)!r} has no checkpoint (model.zip)")
+    if episodes < 1:
+        raise ConfigError(f"episodes={episodes} must be >= 1")
+    cls = ALGO_CLASSES[config.backbone]
+    # HerReplayBuffer needs an env to rebuild; the training env is cheap to make
+    env = make_training_env(config, EnvGoalProposer())
+    model = cls.load(checkpoint, env=env, device=config.device)
+    eval_env = make_eval_env(config)
+    if seed is not None:
+        eval_env.seed(seed)
+    successes: list[float] = []
+
+    def on_step(locals_: dict, _globals: dict) -> None:
+        if locals_["done"]:
+            successes.append(float(locals_["info"].get("is_success", 0.0)))
+
+    returns, _lengths = evaluate_policy(model, eval_env, n_eval_episodes=episodes,
+                                        deterministic=True, return_episode_rewards=True,
+                                        callback=on_step)
+    return EvalResult(float(np.mean(successes)), float(np.mean(returns)), episodes)

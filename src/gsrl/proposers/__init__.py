@@ -1,0 +1,8 @@
+"""Goal proposers: each chooses the behaviour goal of a training episode (DESIGN.md §3).
+
+HER's proposer returns the environment's own goal; GSRL, GoalGAN and MEGA choose their own.
+"""
+
+from gsrl.proposers.base import EnvGoalProposer, GoalProposer
+
+__all__ = ["EnvGoalProposer", "GoalProposer"]

@@ -1,0 +1,161 @@
+"""Build the off-policy backbone (DDPG/TD3/SAC or DQN) with HER relabelling.
+
+The paper uses DDPG + HER for every method (Sec. 4, App. F.3) and DQN for discrete actions.
+SB3 has every F.3 setting except the probability of a uniformly random action, which
+:class:`RandomActionMixin` adds through ``_sample_action`` (SB3's hook for exploration), and
+the actor's action L2 penalty, which would need a fork of ``TD3.train`` and is left out
+(``docs/implementation_details.md``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3 import DDPG, DQN, SAC, TD3, HerReplayBuffer
+from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.vec_env import VecEnv
+
+from gsrl.config import TrainConfig
+from gsrl.proposers.base import ValueFunction
+
+
+class RandomActionMixin:
+    """With probability ``random_action_prob`` replace the behaviour action by a uniformly
+    random one (HER baselines' ``random_eps``, F.3: 0.2), after the warm-up phase.
+
+    Uses numpy's global generator, which SB3 seeds with the run's seed.
+    """
+
+    def __init__(self, *args: Any, random_action_prob: float = 0.0, **kwargs: Any):
+        self.random_action_prob = float(random_action_prob)
+        super().__init__(*args, **kwargs)
+
+    def _sample_action(self, learning_starts: int, action_noise: Any = None,
+                       n_envs: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        action, buffer_action = super()._sample_action(  # type: ignore[misc]
+            learning_starts, action_noise, n_envs)
+        if self.random_action_prob > 0.0 and self.num_timesteps >= learning_starts:  # type: ignore[attr-defined]
+            mask = np.random.random(n_envs) < self.random_action_prob
+            if mask.any():
+                # the buffer stores actions scaled to [-1, 1]; the env gets them unscaled
+                scaled = np.random.uniform(-1.0, 1.0, size=(int(mask.sum()), *buffer_action.shape[1:]))
+                buffer_action = buffer_action.copy()
+                action = action.copy()
+                buffer_action[mask] = scaled
+                action[mask] = self.policy.unscale_action(scaled)  # type: ignore[attr-defined]
+        return action, buffer_action
+
+
+class ExploringDDPG(RandomActionMixin, DDPG):
+    """SB3 DDPG with F.3's random-action probability."""
+
+
+class ExploringTD3(RandomActionMixin, TD3):
+    """SB3 TD3 with F.3's random-action probability."""
+
+
+class ExploringSAC(RandomActionMixin, SAC):
+    """SB3 SAC with F.3's random-action probability."""
+
+
+ALGO_CLASSES: dict[str, type[OffPolicyAlgorithm]] = {
+    "ddpg": ExploringDDPG, "td3": ExploringTD3, "sac": ExploringSAC, "dqn": DQN,
+}
+
+
+def resolve_backbone(config: TrainConfig, action_space: spaces.Space) -> str:
+    """``auto`` -> ``dqn`` for discrete actions, ``ddpg`` otherwise; check compatibility.
+
+    :raises ValueError: a continuous backbone on discrete actions or the reverse
+    """
+    discrete = isinstance(action_space, spaces.Discrete)
+    backbone = config.backbone
+    if backbone == "auto":
+        return "dqn" if discrete else "ddpg"
+    if discrete != (backbone == "dqn"):
+        kind = "discrete" if discrete else "continuous"
+        raise ValueError(f"backbone={backbone!r} does not fit the env's {kind} actions; "
+                         f"use {'dqn' if discrete else 'ddpg, td3 or sac'} (or auto)")
+    return backbone
+
+
+def make_model(config: TrainConfig, env: VecEnv,
+               replay_buffer_class: type[HerReplayBuffer] = HerReplayBuffer,
+               replay_buffer_kwargs: dict[str, Any] | None = None,
+               tensorboard_log: str | None = None) -> OffPolicyAlgorithm:
+    """Create the SB3 model for ``config`` on ``env`` with a HER replay buffer.
+
+    :param config: validated run configuration
+    :param env: the (wrapped) training VecEnv
+    :param replay_buffer_class: ``HerReplayBuffer`` or a subclass (GSRL, CHER)
+    :param replay_buffer_kwargs: extra kwargs for the buffer class
+    :param tensorboard_log: unused by gsrl (the run's logger is set explicitly)
+    """
+    backbone = resolve_backbone(config, env.action_space)
+    buffer_kwargs = {"n_sampled_goal": config.n_sampled_goal,
+                     "goal_selection_strategy": config.goal_selection_strategy}
+    buffer_kwargs.update(replay_buffer_kwargs or {})
+    common: dict[str, Any] = dict(
+        policy="MultiInputPolicy",
+        env=env,
+        learning_rate=config.learning_rate,
+        buffer_size=config.buffer_size,
+        learning_starts=config.learning_starts,
+        batch_size=config.batch_size,
+        gamma=config.gamma,
+        train_freq=(1, "episode"),
+        gradient_steps=config.gradient_steps,
+        replay_buffer_class=replay_buffer_class,
+        replay_buffer_kwargs=buffer_kwargs,
+        policy_kwargs={"net_arch": list(config.net_arch), "activation_fn": th.nn.ReLU},
+        seed=config.seed,
+        device=config.device,
+        verbose=0,
+        tensorboard_log=tensorboard_log,
+    )
+    if backbone == "dqn":
+        d = config.dqn
+        return DQN(**common, tau=1.0, target_update_interval=d.target_update_interval,
+                   exploration_fraction=d.exploration_fraction,
+                   exploration_initial_eps=d.exploration_initial_eps,
+                   exploration_final_eps=d.exploration_final_eps)
+    assert isinstance(env.action_space, spaces.Box)
+    noise = None
+    if backbone in ("ddpg", "td3") and config.action_noise > 0:
+        dim = int(np.prod(env.action_space.shape))
+        noise = NormalActionNoise(np.zeros(dim), config.action_noise * np.ones(dim))
+    cls = ALGO_CLASSES[backbone]
+    return cls(**common, tau=config.tau, action_noise=noise,
+               random_action_prob=config.random_action_prob)
+
+
+def value_function(model: OffPolicyAlgorithm) -> ValueFunction:
+    """Batched ``V(o, g)`` from the model's critic, for goal proposers (Eq. 4).
+
+    DDPG/TD3/SAC: ``Q(o, pi(o, g), g)`` with the deterministic actor (first critic);
+    DQN: ``max_a Q(o, a, g)``.
+
+    :param model: a trained or training SB3 model with dict observations
+    :return: function of ``(observations (n, obs_dim), achieved_goals (n, goal_dim),
+        goals (n, goal_dim))`` returning values (n,)
+    """
+    policy = model.policy
+
+    def v(observations: np.ndarray, achieved_goals: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        obs = {"observation": np.asarray(observations, dtype=np.float32),
+               "achieved_goal": np.asarray(achieved_goals, dtype=np.float32),
+               "desired_goal": np.asarray(goals, dtype=np.float32)}
+        with th.no_grad():
+            tensor_obs, _ = policy.obs_to_tensor(obs)
+            if isinstance(model, DQN):
+                q = model.q_net(tensor_obs)
+                return q.max(dim=1).values.cpu().numpy()
+            actions = policy.actor(tensor_obs)  # type: ignore[operator]
+            q1 = policy.critic(tensor_obs, actions)[0]  # type: ignore[operator]
+            return q1.squeeze(-1).cpu().numpy()
+
+    return v

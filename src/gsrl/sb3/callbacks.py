@@ -1,0 +1,65 @@
+"""SB3 callbacks: per-episode goal statistics and evaluation reporting."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+
+
+class EpisodeStatsCallback(BaseCallback):
+    """Log, per finished training episode (averaged between dumps):
+
+    - ``goal/reached``: the behaviour goal was reached at the last step;
+    - ``goal/distance_to_target``: distance from the behaviour goal to the real target;
+    - ``rollout/target_success``: the real target was reached at the last step;
+    - ``rollout/episodes``: episodes so far.
+
+    Reads the infos written by :class:`gsrl.sb3.wrappers.BehaviourGoalWrapper`.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.episodes = 0
+
+    def _on_step(self) -> bool:
+        dones = self.locals["dones"]
+        infos = self.locals["infos"]
+        for i in np.flatnonzero(dones):
+            info = infos[i]
+            self.episodes += 1
+            self.logger.record_mean("goal/reached", float(info.get("is_success", 0.0)))
+            self.logger.record_mean("rollout/target_success",
+                                    float(info.get("target_success", info.get("is_success", 0.0))))
+            if "behaviour_goal" in info and "target_goal" in info:
+                d = float(np.linalg.norm(np.asarray(info["behaviour_goal"])
+                                         - np.asarray(info["target_goal"])))
+                self.logger.record_mean("goal/distance_to_target", d)
+            self.logger.record("rollout/episodes", self.episodes)
+        return True
+
+
+class EvalReporter(BaseCallback):
+    """Runs after each evaluation of an :class:`EvalCallback` (``callback_after_eval``):
+    keeps the history of ``(env steps, success rate)`` and reports it to ``report``.
+
+    :param report: called with ``(timesteps, success_rate, seconds since start)``
+    """
+
+    def __init__(self, report: Callable[[int, float, float], None] | None = None):
+        super().__init__()
+        self.report = report
+        self.history: list[tuple[int, float]] = []
+        self._start = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        parent = self.parent
+        assert isinstance(parent, EvalCallback)
+        successes = parent.evaluations_successes[-1] if parent.evaluations_successes else []
+        rate = float(np.mean(successes)) if len(successes) else float("nan")
+        self.history.append((int(self.num_timesteps), rate))
+        if self.report is not None:
+            self.report(int(self.num_timesteps), rate, time.perf_counter() - self._start)
+        return True

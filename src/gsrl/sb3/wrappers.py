@@ -1,0 +1,82 @@
+"""Env wrapper that plays each training episode with a proposer's behaviour goal.
+
+Alg. 1 lines 5-10: at ``reset()`` the goal proposer chooses the episode's behaviour goal
+``g_e``; every observation's ``desired_goal`` is replaced by it and the reward and
+``is_success`` are recomputed for it with the env's own ``compute_reward``. The real target's
+success is kept in ``info["target_success"]`` for logging. Evaluation envs are never wrapped,
+so evaluation always sees the real target.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from gsrl.proposers.base import GoalProposer
+
+
+def goal_success(env: gym.Env, achieved_goal: np.ndarray, goal: np.ndarray,
+                 info: dict[str, Any]) -> float:
+    """Success of ``achieved_goal`` for ``goal`` as the env defines it.
+
+    Uses the env's ``compute_success`` (gsrl envs) or ``_is_success`` (Gymnasium-Robotics
+    Fetch) when present; otherwise the sparse-reward convention ``reward == max reward``
+    is not knowable in general, so the env must provide one of the two.
+
+    :param env: the (unwrapped) goal env
+    :raises TypeError: the env has no way to judge success for another goal
+    """
+    base = env.unwrapped
+    for name in ("compute_success", "_is_success"):
+        fn = getattr(base, name, None)
+        if fn is not None:
+            return float(np.asarray(fn(achieved_goal, goal)).reshape(-1)[0])
+    raise TypeError(f"{type(base).__name__} has no compute_success() or _is_success(): "
+                    "gsrl cannot judge success for a behaviour goal")
+
+
+class BehaviourGoalWrapper(gym.Wrapper):
+    """Replace the desired goal by the proposer's behaviour goal for a whole episode.
+
+    :param env: a goal-conditioned env (dict observation with ``desired_goal``)
+    :param proposer: chooses the behaviour goal at each reset
+    """
+
+    def __init__(self, env: gym.Env, proposer: GoalProposer):
+        super().__init__(env)
+        self.proposer = proposer
+        self.behaviour_goal: np.ndarray | None = None
+        self.target_goal: np.ndarray | None = None
+        self._same_goal = True
+
+    def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self.target_goal = np.array(obs["desired_goal"], copy=True)
+        self.behaviour_goal = self.proposer.propose(obs)
+        self._same_goal = bool(np.array_equal(self.behaviour_goal, self.target_goal))
+        return self._with_behaviour_goal(obs), info
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        info = dict(info)
+        info["target_success"] = float(info.get("is_success", 0.0))
+        if not self._same_goal:
+            assert self.behaviour_goal is not None
+            # r_t = compute_reward(ag_{t+1}, g_e): the reward the agent gets for g_e (Alg. 1 l.10)
+            reward = float(self.env.unwrapped.compute_reward(  # type: ignore[attr-defined]
+                obs["achieved_goal"], self.behaviour_goal, info))
+            info["is_success"] = goal_success(self.env, obs["achieved_goal"],
+                                              self.behaviour_goal, info)
+        if terminated or truncated:
+            info["behaviour_goal"] = self.behaviour_goal
+            info["target_goal"] = self.target_goal
+            self.proposer.episode_end(info)
+        return self._with_behaviour_goal(obs), reward, terminated, truncated, info
+
+    def _with_behaviour_goal(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        out = dict(obs)
+        assert self.behaviour_goal is not None
+        out["desired_goal"] = self.behaviour_goal.copy()
+        return out

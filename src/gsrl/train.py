@@ -1,0 +1,177 @@
+"""One training run: build envs and agent from a config, learn, evaluate, write the run directory.
+
+Run directory layout::
+
+    RUN_DIR/
+      config.yaml         resolved configuration (what ran, every key)
+      progress.csv        SB3 logger rows (train/, rollout/, goal/, eval/ keys)
+      events.out.tfevents.*  TensorBoard
+      evaluations.npz     per-evaluation episode results (SB3 EvalCallback)
+      model.zip           final checkpoint (SB3 format)
+      summary.json        steps to 0.5/0.8/0.9 success, final/best success, wall-clock
+      learning_curve.png  evaluation success vs env steps
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+import yaml
+from stable_baselines3.common.callbacks import CallbackList, EvalCallback
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from gsrl.config import ConfigError, TrainConfig, apply_overrides
+from gsrl.envs.presets import get_preset, make_env
+from gsrl.plotting import plot_learning_curve
+from gsrl.proposers.base import EnvGoalProposer, GoalProposer
+from gsrl.sb3.agents import make_model, resolve_backbone
+from gsrl.sb3.callbacks import EpisodeStatsCallback, EvalReporter
+from gsrl.sb3.wrappers import BehaviourGoalWrapper
+from gsrl.summary import curve_summary, read_eval_curve
+
+
+@dataclass
+class RunResult:
+    """What :func:`train` returns."""
+
+    run_dir: Path
+    model: OffPolicyAlgorithm
+    summary: dict[str, Any]
+
+
+def default_run_dir(config: TrainConfig, out: str | Path = "runs") -> Path:
+    """CleanRL-style name ``{out}/{env}__{algo}__{seed}__{YYYYmmdd-HHMMSS}``."""
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path(out) / f"{config.env}__{config.algo}__{config.seed}__{stamp}"
+
+
+def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
+    """Create ``run_dir``; refuse an existing non-empty one unless ``overwrite``.
+
+    :raises ConfigError: the directory exists and holds files
+    """
+    path = Path(run_dir)
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"run directory {str(path)!r} exists and is not a directory")
+    if path.is_dir() and any(path.iterdir()) and not overwrite:
+        raise ConfigError(f"run directory {str(path)!r} already holds a run; "
+                          "use --overwrite to replace it")
+    if path.is_dir() and overwrite:
+        for name in ("progress.csv", "summary.json", "model.zip", "evaluations.npz",
+                     "learning_curve.png", "config.yaml"):
+            (path / name).unlink(missing_ok=True)
+        for events in path.glob("events.out.tfevents.*"):
+            events.unlink()
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def make_proposer(config: TrainConfig) -> GoalProposer:
+    """The goal proposer of ``config.algo`` (HER: the env's own goal)."""
+    if config.algo == "her":
+        return EnvGoalProposer()
+    raise ConfigError(f"algo={config.algo!r} has no goal proposer")  # validate() prevents this
+
+
+def make_training_env(config: TrainConfig, proposer: GoalProposer) -> DummyVecEnv:
+    """Training VecEnv: env -> BehaviourGoalWrapper(proposer) -> Monitor, seeded by SB3."""
+
+    def build() -> gym.Env:
+        return Monitor(BehaviourGoalWrapper(make_env(config.env), proposer))
+
+    return DummyVecEnv([build])
+
+
+def make_eval_env(config: TrainConfig) -> DummyVecEnv:
+    """Evaluation VecEnv: the real target (the preset's evaluation goal), never wrapped by a
+    proposer; seeded apart from the training env."""
+    env = DummyVecEnv([lambda: Monitor(make_env(config.env, evaluation=True))])
+    env.seed(config.seed + 10_000)
+    return env
+
+
+def check_env_id(env_id: str) -> None:
+    """:raises ConfigError: ``env_id`` has no preset (lists the known ids)"""
+    try:
+        get_preset(env_id)
+    except KeyError as exc:
+        raise ConfigError(str(exc.args[0]) if exc.args else f"unknown env {env_id!r}") from None
+
+
+def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
+          echo: bool = True) -> RunResult:
+    """Train one run and write its directory (see module docstring).
+
+    :param config: validated configuration
+    :param run_dir: directory for this run (created; refused if it holds a run)
+    :param overwrite: replace an existing run in ``run_dir``
+    :param echo: print one line per evaluation
+    """
+    config.validate()
+    check_env_id(config.env)
+    path = prepare_run_dir(run_dir, overwrite=overwrite)
+    th.set_num_threads(config.threads)
+
+    proposer = make_proposer(config)
+    env = make_training_env(config, proposer)
+    try:
+        backbone = resolve_backbone(config, env.action_space)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    config = apply_overrides(config, {"backbone": backbone})
+    (path / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+
+    model = make_model(config, env)
+    model.set_logger(configure(str(path), ["csv", "tensorboard"]))
+    eval_env = make_eval_env(config)
+
+    def report(step: int, rate: float, seconds: float) -> None:
+        if echo:
+            print(f"[{config.env} {config.algo} seed {config.seed}] step {step:>8d}  "
+                  f"eval success {rate:.2f}  ({seconds:.0f}s)", flush=True)
+
+    reporter = EvalReporter(report)
+    eval_cb = EvalCallback(eval_env, n_eval_episodes=config.eval_episodes,
+                           eval_freq=config.eval_freq, log_path=str(path),
+                           deterministic=True, callback_after_eval=reporter, verbose=0)
+    start = time.perf_counter()
+    model.learn(total_timesteps=config.steps, callback=CallbackList([eval_cb,
+                                                                     EpisodeStatsCallback()]),
+                progress_bar=config.progress_bar, log_interval=4)
+    seconds = time.perf_counter() - start
+    model.save(path / "model.zip")
+    env.close()
+    eval_env.close()
+
+    summary = write_summary(path, config, seconds, int(model.num_timesteps))
+    return RunResult(path, model, summary)
+
+
+def write_summary(path: Path, config: TrainConfig, seconds: float, timesteps: int
+                  ) -> dict[str, Any]:
+    """Write ``summary.json`` and ``learning_curve.png`` from ``progress.csv``."""
+    progress = path / "progress.csv"
+    steps, rates = read_eval_curve(progress) if progress.exists() else ([], [])
+    summary: dict[str, Any] = {
+        "env": config.env, "algo": config.algo, "backbone": config.backbone,
+        "seed": config.seed, "total_timesteps": timesteps,
+        "wall_clock_seconds": round(seconds, 3),
+        "seconds_per_env_step": seconds / max(timesteps, 1),
+        **curve_summary(np.asarray(steps), np.asarray(rates)),
+    }
+    (path / "summary.json").write_text(json.dumps(summary, indent=2))
+    if progress.exists():
+        plot_learning_curve(progress, path / "learning_curve.png",
+                            title=f"{config.env} / {config.algo} / seed {config.seed}")
+    return summary

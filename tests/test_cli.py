@@ -1,0 +1,84 @@
+"""The `gsrl` command through subprocess: a tiny run, its run directory, eval, bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+GSRL = [sys.executable, "-m", "gsrl.cli"]
+ENV = {**os.environ, "PYTHONWARNINGS": "ignore"}
+
+
+def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*GSRL, *args], capture_output=True, text=True, timeout=600, cwd=cwd,
+                          env=ENV)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    run_dir = tmp_path_factory.mktemp("runs") / "tiny"
+    p = run("train", "--env", "PointMaze-U", "--algo", "her", "--steps", "1200", "--seed", "1",
+            "--run-dir", str(run_dir), "--no-progress", "--set", "eval_freq=600",
+            "--set", "eval_episodes=2", "--set", "gradient_steps=5", "--set", "batch_size=32",
+            "--set", "learning_starts=400")
+    assert p.returncode == 0, p.stderr
+    return run_dir
+
+
+def test_train_writes_a_complete_run_directory(tiny_run: Path) -> None:
+    for name in ("config.yaml", "progress.csv", "model.zip", "summary.json",
+                 "learning_curve.png", "evaluations.npz"):
+        assert (tiny_run / name).is_file(), name
+    assert list(tiny_run.glob("events.out.tfevents.*")), "no TensorBoard events"
+    summary = json.loads((tiny_run / "summary.json").read_text())
+    assert summary["total_timesteps"] == 1200
+    assert summary["evaluations"] == 2  # at 600 and 1200 steps
+    assert 0.0 <= summary["final_success"] <= 1.0
+    header = (tiny_run / "progress.csv").read_text().splitlines()[0].split(",")
+    assert {"eval/success_rate", "time/total_timesteps", "train/critic_loss"} <= set(header)
+
+
+def test_eval_loads_the_checkpoint(tiny_run: Path) -> None:
+    p = run("eval", str(tiny_run), "--episodes", "2")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith("success_rate ")
+    rate = float(p.stdout.split()[1])
+    assert 0.0 <= rate <= 1.0
+
+
+def test_existing_run_directory_is_refused(tiny_run: Path) -> None:
+    before = (tiny_run / "summary.json").read_text()
+    p = run("train", "--run-dir", str(tiny_run), "--steps", "100")
+    assert p.returncode == 2
+    assert "already holds a run" in p.stderr
+    assert (tiny_run / "summary.json").read_text() == before
+
+
+@pytest.mark.parametrize("args", [
+    ["train", "--env", "NoSuchEnv-v0"],
+    ["train", "--set", "stepz=10"],
+    ["train", "--set", "steps=-1"],
+    ["train", "--set", "gamma=abc"],
+    ["train", "--algo", "nope"],
+    ["train", "--config", "/nonexistent/config.yaml"],
+    ["eval", "/nonexistent/run"],
+])
+def test_bad_input_is_one_line_exit_2(args: list[str], tmp_path: Path) -> None:
+    p = run(*args, "--run-dir", str(tmp_path / "r")) if args[0] == "train" else run(*args)
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    assert "Traceback" not in p.stderr
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("gsrl: error: "), p.stderr
+    assert not (tmp_path / "r").exists()
+
+
+def test_envs_lists_every_builtin_id() -> None:
+    p = run("envs")
+    assert p.returncode == 0
+    ids = [line.split()[0] for line in p.stdout.splitlines()]
+    assert {"PointMaze-U", "PointMaze-U-Far", "GridMaze-U", "PointMaze-L"} <= set(ids)

@@ -1,0 +1,100 @@
+"""Config building and validation: defaults are the paper's F.3 settings; bad input is a
+one-line ConfigError naming the key."""
+
+from __future__ import annotations
+
+import pytest
+
+from gsrl.config import (
+    ConfigError,
+    TrainConfig,
+    apply_overrides,
+    build_config,
+    config_help,
+    parse_set_options,
+)
+
+
+def test_defaults_are_paper_f3_settings() -> None:
+    c = TrainConfig()
+    assert c.net_arch == (256, 256, 256)
+    assert c.learning_rate == 5e-4
+    assert c.tau == pytest.approx(1 - 0.98)
+    assert c.batch_size == 256
+    assert c.action_noise == 0.2 and c.random_action_prob == 0.2
+    assert c.gradient_steps == 50
+    assert 1 - 1 / (c.n_sampled_goal + 1) == pytest.approx(0.8)  # HER replay probability
+
+
+def test_overrides_are_typed_and_nested() -> None:
+    c = apply_overrides(TrainConfig(), {"steps": "2_000", "gamma": "0.9", "net_arch": "64,64",
+                                        "progress_bar": "false",
+                                        "dqn.exploration_fraction": "0.5"})
+    assert c.steps == 2000 and isinstance(c.steps, int)
+    assert c.gamma == 0.9
+    assert c.net_arch == (64, 64)
+    assert c.progress_bar is False
+    assert c.dqn.exploration_fraction == 0.5
+    assert TrainConfig().dqn.exploration_fraction == 0.3  # defaults untouched
+
+
+def test_yaml_then_flags_then_sets(tmp_path) -> None:
+    f = tmp_path / "c.yaml"
+    f.write_text("steps: 500\nseed: 3\ndqn:\n  target_update_interval: 7\n")
+    c = build_config(f, ["seed=4"], steps=600, env=None)
+    assert (c.steps, c.seed, c.dqn.target_update_interval) == (600, 4, 7)
+
+
+@pytest.mark.parametrize(("sets", "needle"), [
+    (["stepz=3"], "unknown config key 'stepz'"),
+    (["steps=abc"], "steps='abc' must be an integer"),
+    (["steps=-5"], "steps=-5 is out of range"),
+    (["steps=1.5"], "must be an integer"),
+    (["gamma=1.5"], "gamma=1.5 is out of range"),
+    (["learning_rate=0"], "learning_rate=0.0 is out of range"),
+    (["learning_rate=nan"], "finite"),
+    (["random_action_prob=2"], "random_action_prob=2.0"),
+    (["algo=foo"], "algo='foo' is not allowed"),
+    (["backbone=ppo"], "backbone='ppo' is not allowed"),
+    (["progress_bar=maybe"], "must be true or false"),
+    (["dqn=3"], "dqn is a section"),
+    (["dqn.nope=3"], "unknown config key 'dqn.nope'"),
+    (["steps.x=3"], "has no sub-keys"),
+    (["novalue"], "expected key=value"),
+    (["net_arch=0,5"], "net_arch"),
+])
+def test_bad_values_raise_one_line_errors(sets: list[str], needle: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        build_config(None, sets)
+    message = str(info.value)
+    assert needle in message
+    assert "\n" not in message
+
+
+def test_malformed_yaml_and_missing_file(tmp_path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("steps: [1, 2\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        build_config(bad)
+    listy = tmp_path / "list.yaml"
+    listy.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="must hold a mapping"):
+        build_config(listy)
+    with pytest.raises(ConfigError, match="does not exist"):
+        build_config(tmp_path / "missing.yaml")
+
+
+def test_round_trip_through_dict() -> None:
+    c = apply_overrides(TrainConfig(), {"seed": 9, "net_arch": [32]})
+    assert apply_overrides(TrainConfig(), c.to_dict()) == c
+
+
+def test_config_help_documents_every_key() -> None:
+    rows = config_help()
+    keys = {k for k, _, _ in rows}
+    assert {"steps", "learning_rate", "dqn.exploration_fraction"} <= keys
+    assert all(doc for _, _, doc in rows), [k for k, _, d in rows if not d]
+
+
+def test_parse_set_options() -> None:
+    assert parse_set_options(["a=1", " b.c = x=y "]) == {"a": "1", "b.c": "x=y"}

@@ -1,0 +1,85 @@
+"""BehaviourGoalWrapper invariants: the agent is rewarded for the behaviour goal exactly as the
+env's compute_reward says; the real target's success is kept; evaluation envs are unwrapped."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gsrl.envs.presets import make_env
+from gsrl.proposers.base import EnvGoalProposer, GoalProposer
+from gsrl.sb3.wrappers import BehaviourGoalWrapper
+from gsrl.train import make_eval_env, make_training_env
+from gsrl.config import TrainConfig
+
+
+class FixedGoal(GoalProposer):
+    def __init__(self, goal: np.ndarray) -> None:
+        super().__init__()
+        self.goal = goal
+        self.ended: list[dict] = []
+
+    def choose(self, observation):
+        return self.goal
+
+    def episode_end(self, info):
+        self.ended.append(info)
+
+
+def test_reward_is_compute_reward_for_the_behaviour_goal() -> None:
+    goal = np.array([12.5, 2.5], dtype=np.float32)
+    proposer = FixedGoal(goal)
+    env = BehaviourGoalWrapper(make_env("PointMaze-U"), proposer)
+    obs, _ = env.reset(seed=3)
+    real_target = env.target_goal.copy()
+    assert np.array_equal(obs["desired_goal"], goal)
+    rng = np.random.default_rng(0)
+    reached = 0
+    for t in range(200):
+        # walk right along the bottom corridor so the behaviour goal is reached
+        action = np.array([1.0, rng.uniform(-0.2, 0.2)], dtype=np.float32)
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert np.array_equal(obs["desired_goal"], goal)
+        expected = env.unwrapped.compute_reward(obs["achieved_goal"], goal, info)
+        assert reward == float(expected)
+        assert info["is_success"] == float(np.linalg.norm(obs["achieved_goal"] - goal) < 1.0)
+        target_expected = float(np.linalg.norm(obs["achieved_goal"] - real_target) < 1.0)
+        assert info["target_success"] == target_expected
+        reached += info["is_success"] > 0
+        if terminated or truncated:
+            break
+    assert reached > 0, "the walk never reached the behaviour goal"
+    assert len(proposer.ended) == 1
+    assert np.array_equal(proposer.ended[0]["behaviour_goal"], goal)
+
+
+def test_her_proposer_leaves_the_env_untouched() -> None:
+    plain = make_env("PointMaze-U")
+    wrapped = BehaviourGoalWrapper(make_env("PointMaze-U"), EnvGoalProposer())
+    o1, _ = plain.reset(seed=5)
+    o2, _ = wrapped.reset(seed=5)
+    for k in o1:
+        assert np.array_equal(o1[k], o2[k])
+    for _ in range(20):
+        a = np.array([0.7, 0.3], dtype=np.float32)
+        s1, s2 = plain.step(a), wrapped.step(a)
+        assert s1[1] == s2[1]
+        for k in s1[0]:
+            assert np.array_equal(s1[0][k], s2[0][k])
+
+
+def test_evaluation_env_sees_the_real_target_only() -> None:
+    config = TrainConfig()
+    eval_env = make_eval_env(config)
+    assert not any(isinstance(e, BehaviourGoalWrapper) for e in _wrapper_chain(eval_env.envs[0]))
+    obs = eval_env.reset()
+    np.testing.assert_allclose(obs["desired_goal"][0], [2.5, 12.5])
+    train_env = make_training_env(config, EnvGoalProposer())
+    assert any(isinstance(e, BehaviourGoalWrapper) for e in _wrapper_chain(train_env.envs[0]))
+
+
+def _wrapper_chain(env):
+    chain = [env]
+    while hasattr(env, "env"):
+        env = env.env
+        chain.append(env)
+    return chain
