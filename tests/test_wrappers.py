@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from gsrl.config import TrainConfig
 from gsrl.envs.presets import make_env
 from gsrl.proposers.base import EnvGoalProposer, GoalProposer
 from gsrl.sb3.wrappers import BehaviourGoalWrapper
 from gsrl.train import make_eval_env, make_training_env
-from gsrl.config import TrainConfig
 
 
 class FixedGoal(GoalProposer):
@@ -34,7 +34,7 @@ def test_reward_is_compute_reward_for_the_behaviour_goal() -> None:
     assert np.array_equal(obs["desired_goal"], goal)
     rng = np.random.default_rng(0)
     reached = 0
-    for t in range(200):
+    for _ in range(200):
         # walk right along the bottom corridor so the behaviour goal is reached
         action = np.array([1.0, rng.uniform(-0.2, 0.2)], dtype=np.float32)
         obs, reward, terminated, truncated, info = env.step(action)

@@ -3,7 +3,7 @@
 Importing :mod:`gsrl` registers the built-in environments with Gymnasium.
 """
 
-from gsrl import envs as envs  # noqa: F401  (registers the environments)
+from gsrl import envs as envs
 
 __version__ = "0.1.0"
 

@@ -40,7 +40,8 @@ def train(
 ) -> None:
     """Train one run and write its run directory (config, logs, checkpoint, summary, plot)."""
     from gsrl.config import build_config
-    from gsrl.train import check_env_id, default_run_dir, train as run_training
+    from gsrl.train import check_env_id, default_run_dir
+    from gsrl.train import train as run_training
 
     try:
         cfg = build_config(config, set_ or [], env=env, algo=algo, steps=steps, seed=seed,

@@ -11,6 +11,7 @@ Nested sections use dotted keys: ``--set dqn.exploration_fraction=0.3``.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import types
 import typing
@@ -52,7 +53,7 @@ class TrainConfig:
     algo: str = "her"
     """method: her"""
     backbone: str = "auto"
-    """off-policy learner: auto (ddpg for continuous, dqn for discrete actions), ddpg, td3, sac, dqn"""
+    """off-policy learner: auto (ddpg: continuous, dqn: discrete actions), ddpg, td3, sac, dqn"""
     steps: int = 100_000
     """total environment steps"""
     seed: int = 0
@@ -353,7 +354,7 @@ def _field_docs() -> dict[str, str]:
     for node in tree.body:
         if isinstance(node, ast.ClassDef) and node.name in sections:
             body = node.body
-            for a, b in zip(body, body[1:], strict=False):
+            for a, b in itertools.pairwise(body):
                 if (isinstance(a, ast.AnnAssign) and isinstance(a.target, ast.Name)
                         and isinstance(b, ast.Expr) and isinstance(b.value, ast.Constant)):
                     docs[sections[node.name] + a.target.id] = str(b.value.value)

@@ -7,9 +7,9 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from gsrl.summary import read_eval_curve  # noqa: E402
+from gsrl.summary import read_eval_curve
 
 
 def plot_learning_curve(progress_csv: str | Path, out_png: str | Path, title: str = "") -> Path:

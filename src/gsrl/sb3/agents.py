@@ -39,10 +39,12 @@ class RandomActionMixin:
         action, buffer_action = super()._sample_action(  # type: ignore[misc]
             learning_starts, action_noise, n_envs)
         if self.random_action_prob > 0.0 and self.num_timesteps >= learning_starts:  # type: ignore[attr-defined]
-            mask = np.random.random(n_envs) < self.random_action_prob
+            # numpy's global generator on purpose: SB3 seeds it with the run's seed
+            mask = np.random.random(n_envs) < self.random_action_prob  # noqa: NPY002
             if mask.any():
                 # the buffer stores actions scaled to [-1, 1]; the env gets them unscaled
-                scaled = np.random.uniform(-1.0, 1.0, size=(int(mask.sum()), *buffer_action.shape[1:]))
+                shape = (int(mask.sum()), *buffer_action.shape[1:])
+                scaled = np.random.uniform(-1.0, 1.0, size=shape)  # noqa: NPY002
                 buffer_action = buffer_action.copy()
                 action = action.copy()
                 buffer_action[mask] = scaled
@@ -128,7 +130,7 @@ def make_model(config: TrainConfig, env: VecEnv,
     if backbone in ("ddpg", "td3") and config.action_noise > 0:
         dim = int(np.prod(env.action_space.shape))
         noise = NormalActionNoise(np.zeros(dim), config.action_noise * np.ones(dim))
-    cls = ALGO_CLASSES[backbone]
+    cls: Any = ALGO_CLASSES[backbone]
     return cls(**common, tau=config.tau, action_noise=noise,
                random_action_prob=config.random_action_prob)
 

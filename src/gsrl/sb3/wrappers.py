@@ -73,7 +73,7 @@ class BehaviourGoalWrapper(gym.Wrapper):
             info["behaviour_goal"] = self.behaviour_goal
             info["target_goal"] = self.target_goal
             self.proposer.episode_end(info)
-        return self._with_behaviour_goal(obs), reward, terminated, truncated, info
+        return self._with_behaviour_goal(obs), float(reward), terminated, truncated, info
 
     def _with_behaviour_goal(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         out = dict(obs)
