@@ -9,15 +9,14 @@ import torch as th
 from stable_baselines3 import DQN, HerReplayBuffer
 
 from gsrl.config import TrainConfig, apply_overrides
-from gsrl.proposers.base import EnvGoalProposer
-from gsrl.sb3.agents import ExploringDDPG, make_model, resolve_backbone, value_function
-from gsrl.train import make_training_env
+from gsrl.sb3.agents import ExploringDDPG, resolve_backbone, value_function
+from gsrl.train import build_agent
 
 
 def _model(**overrides):
-    config = apply_overrides(TrainConfig(), {"learning_starts": 0, **overrides}).validate()
-    env = make_training_env(config, EnvGoalProposer())
-    return make_model(config, env)
+    config = apply_overrides(TrainConfig(), {"algo": "her", "learning_starts": 0,
+                                             **overrides}).validate()
+    return build_agent(config).model
 
 
 def test_ddpg_has_the_paper_settings() -> None:
@@ -36,10 +35,11 @@ def test_ddpg_has_the_paper_settings() -> None:
 
 
 def test_dqn_for_discrete_actions() -> None:
-    config = apply_overrides(TrainConfig(), {"env": "GridMaze-U"}).validate()
-    env = make_training_env(config, EnvGoalProposer())
+    config = apply_overrides(TrainConfig(), {"env": "GridMaze-U", "algo": "her"}).validate()
+    agent = build_agent(config)
+    env = agent.env
     assert resolve_backbone(config, env.action_space) == "dqn"
-    assert isinstance(make_model(config, env), DQN)
+    assert isinstance(agent.model, DQN)
     with pytest.raises(ValueError, match="does not fit"):
         resolve_backbone(apply_overrides(config, {"backbone": "ddpg"}), env.action_space)
 
@@ -75,8 +75,8 @@ def test_value_function_is_the_critic() -> None:
 
 
 def test_value_function_dqn_is_max_q() -> None:
-    config = apply_overrides(TrainConfig(), {"env": "GridMaze-U"}).validate()
-    model = make_model(config, make_training_env(config, EnvGoalProposer()))
+    config = apply_overrides(TrainConfig(), {"env": "GridMaze-U", "algo": "her"}).validate()
+    model = build_agent(config).model
     obs = np.array([[2, 2], [3, 4]], dtype=np.float32)
     goals = np.array([[2, 12], [5, 5]], dtype=np.float32)
     with th.no_grad():

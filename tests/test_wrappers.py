@@ -9,7 +9,7 @@ from gsrl.config import TrainConfig
 from gsrl.envs.presets import make_env
 from gsrl.proposers.base import EnvGoalProposer, GoalProposer
 from gsrl.sb3.wrappers import BehaviourGoalWrapper
-from gsrl.train import make_eval_env, make_training_env
+from gsrl.train import build_agent, make_eval_env
 
 
 class FixedGoal(GoalProposer):
@@ -73,7 +73,7 @@ def test_evaluation_env_sees_the_real_target_only() -> None:
     assert not any(isinstance(e, BehaviourGoalWrapper) for e in _wrapper_chain(eval_env.envs[0]))
     obs = eval_env.reset()
     np.testing.assert_allclose(obs["desired_goal"][0], [2.5, 12.5])
-    train_env = make_training_env(config, EnvGoalProposer())
+    train_env = build_agent(config).env
     assert any(isinstance(e, BehaviourGoalWrapper) for e in _wrapper_chain(train_env.envs[0]))
 
 

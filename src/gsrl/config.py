@@ -26,8 +26,22 @@ class ConfigError(ValueError):
     """A configuration key or value is not allowed (the message is one line)."""
 
 
-ALGOS = ("her",)
+ALGOS = ("her", "gsrl")
 BACKBONES = ("auto", "ddpg", "td3", "sac", "dqn")
+
+# Sec. 4 / Fig. 6 g-h / Table 1: every ablation is a preset of the same code, not a fork.
+VARIANTS: dict[str, dict[str, Any]] = {
+    "NOGroup": {"n_groups": 1},
+    "UNCERT2": {"group_mode": "uncertain", "n_groups": 2},
+    "UNCERT3": {"group_mode": "uncertain", "n_groups": 3},
+    "UNCERT4": {"group_mode": "uncertain", "n_groups": 4},
+    "NEIGH3": {"group_mode": "neighbour", "n_groups": 3},
+    "DISCRETE10": {"bins": 10},
+    "DISCRETE20": {"bins": 20},
+    "DISCRETE30": {"bins": 30},
+    "ALL": {"related_fraction": 0.0},
+    "RELATED": {"related_fraction": 1.0},
+}
 
 
 @dataclass
@@ -45,13 +59,52 @@ class DQNConfig:
 
 
 @dataclass
+class GSRLConfig:
+    """Settings of GSRL's graph, groups, selector and related sampling (paper Sec. 3, F.3)."""
+
+    variant: str = "UNCERT3"
+    """ablation preset (sets the keys below unless given explicitly): NOGroup, UNCERT2,
+    UNCERT3, UNCERT4, NEIGH3, DISCRETE10, DISCRETE20, DISCRETE30, ALL, RELATED"""
+    bins: int = 20
+    """K: uniform bins per goal dimension of the discretiser (F.3: 20)"""
+    group_mode: str = "uncertain"
+    """boundary division: uncertain (UNCERT-N) or neighbour (NEIGH-N) (Sec. 3.1, Fig. 3)"""
+    n_groups: int = 3
+    """N: number of groups (F.3: 3); 1 = NOGroup (the whole boundary)"""
+    max_degree: int = 0
+    """|A| for continuous actions (Def. 1): 0 = 3^d (a cell and its 8 neighbours in 2-D);
+    -1 = every cell one step can reach, (2*ceil(max_step/bin_width)+1)^d"""
+    related_fraction: float = 1.0
+    """share of each batch drawn from related episodes (Eq. 7): 1 = the paper, 0 = ALL"""
+    related_anchor: str = "last"
+    """anchor of related sampling after an episode: last (its final cell, the current state
+    s of Eq. 7) or episode (every cell it visited)"""
+    selector_lr: float = 1e-3
+    """Adam learning rate of the group selector (F.3: 1e-3)"""
+    selector_l2: float = 1e-4
+    """alpha: L2 weight of the selector loss (Eq. 5)"""
+    selector_embed_dim: int = 32
+    """d: width of the learned group embedding F (Eq. 2)"""
+    selector_hidden: int = 64
+    """hidden units of the selector's ReLU MLP (Eq. 3)"""
+    selector_buffer: int = 256
+    """hindsight labels kept for selector training (FIFO)"""
+    selector_batch: int = 32
+    """labels per selector gradient step"""
+    selector_steps: int = 4
+    """selector gradient steps after each new label (Alg. 1 line 18)"""
+    epsilon_labels: int = 50
+    """labels over which the selector's epsilon-greedy decays from 1 to 0.05"""
+
+
+@dataclass
 class TrainConfig:
     """Everything one training run needs (CleanRL style: one field, one line of help)."""
 
     env: str = "PointMaze-U"
     """environment id (see `gsrl envs`)"""
-    algo: str = "her"
-    """method: her"""
+    algo: str = "gsrl"
+    """method: gsrl (the paper) or her (DDPG/DQN + HER alone)"""
     backbone: str = "auto"
     """off-policy learner: auto (ddpg: continuous, dqn: discrete actions), ddpg, td3, sac, dqn"""
     steps: int = 100_000
@@ -89,6 +142,10 @@ class TrainConfig:
 
     dqn: DQNConfig = field(default_factory=DQNConfig)
     """DQN-only settings"""
+    gsrl: GSRLConfig = field(default_factory=GSRLConfig)
+    """GSRL-only settings"""
+    graph_stats: bool = True
+    """log graph/nodes, graph/edges, graph/boundary for every algo (HER: a passive graph)"""
 
     # --- evaluation and bookkeeping ---
     eval_freq: int = 5000
@@ -125,6 +182,20 @@ class TrainConfig:
         _check_range("dqn.exploration_initial_eps", d.exploration_initial_eps, low=0.0, high=1.0)
         _check_range("dqn.exploration_final_eps", d.exploration_final_eps, low=0.0, high=1.0)
         _check_range("dqn.target_update_interval", d.target_update_interval, low=1)
+        g = self.gsrl
+        _check_choice("gsrl.variant", g.variant, tuple(VARIANTS))
+        _check_choice("gsrl.group_mode", g.group_mode, ("uncertain", "neighbour"))
+        _check_choice("gsrl.related_anchor", g.related_anchor, ("last", "episode"))
+        _check_range("gsrl.bins", g.bins, low=2)
+        _check_range("gsrl.n_groups", g.n_groups, low=1)
+        _check_range("gsrl.max_degree", g.max_degree, low=-1)
+        _check_range("gsrl.related_fraction", g.related_fraction, low=0.0, high=1.0)
+        _check_range("gsrl.selector_lr", g.selector_lr, low=0.0, low_open=True)
+        _check_range("gsrl.selector_l2", g.selector_l2, low=0.0)
+        for name in ("selector_embed_dim", "selector_hidden", "selector_buffer",
+                     "selector_batch", "epsilon_labels"):
+            _check_range(f"gsrl.{name}", getattr(g, name), low=1)
+        _check_range("gsrl.selector_steps", g.selector_steps, low=0)
         return self
 
     def to_dict(self) -> dict[str, Any]:
@@ -315,14 +386,41 @@ def build_config(file: str | Path | None = None, sets: list[str] | None = None,
     :return: a validated :class:`TrainConfig`
     """
     config = TrainConfig()
+    given: set[str] = set()
     if file is not None:
-        config = apply_overrides(config, load_yaml(file))
+        data = load_yaml(file)
+        config = apply_overrides(config, data)
+        given |= _dotted_keys(data)
     explicit = {k: v for k, v in fields.items() if v is not None}
     if explicit:
         config = apply_overrides(config, explicit)
     if sets:
-        config = apply_overrides(config, parse_set_options(sets))
-    return config.validate()
+        parsed = parse_set_options(sets)
+        config = apply_overrides(config, parsed)
+        given |= set(parsed)
+    return apply_variant(config.validate(), given).validate()
+
+
+def apply_variant(config: TrainConfig, given: set[str] | frozenset[str] = frozenset()
+                  ) -> TrainConfig:
+    """Apply the ``gsrl.variant`` preset to every GSRL key not in ``given`` (explicit keys win).
+
+    :param config: a validated configuration
+    :param given: dotted keys the user set explicitly (e.g. ``{"gsrl.n_groups"}``)
+    """
+    preset = {k: v for k, v in VARIANTS[config.gsrl.variant].items()
+              if f"gsrl.{k}" not in given}
+    return apply_overrides(config, {"gsrl": preset}) if preset else config
+
+
+def _dotted_keys(data: dict[str, Any], prefix: str = "") -> set[str]:
+    keys: set[str] = set()
+    for k, v in data.items():
+        if isinstance(v, dict):
+            keys |= _dotted_keys(v, f"{prefix}{k}.")
+        else:
+            keys.add(f"{prefix}{k}")
+    return keys
 
 
 def config_help() -> list[tuple[str, str, str]]:
@@ -350,12 +448,12 @@ def _field_docs() -> dict[str, str]:
 
     docs: dict[str, str] = {}
     tree = ast.parse(inspect.getsource(__import__(__name__, fromlist=["_"])))
-    sections = {"TrainConfig": "", "DQNConfig": "dqn."}
+    sections = {"TrainConfig": "", "DQNConfig": "dqn.", "GSRLConfig": "gsrl."}
     for node in tree.body:
         if isinstance(node, ast.ClassDef) and node.name in sections:
             body = node.body
             for a, b in itertools.pairwise(body):
                 if (isinstance(a, ast.AnnAssign) and isinstance(a.target, ast.Name)
                         and isinstance(b, ast.Expr) and isinstance(b.value, ast.Constant)):
-                    docs[sections[node.name] + a.target.id] = str(b.value.value)
+                    docs[sections[node.name] + a.target.id] = " ".join(str(b.value.value).split())
     return docs

@@ -8,12 +8,15 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
 
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
-from gsrl.proposers.base import EnvGoalProposer
+from gsrl.envs.presets import make_env
 from gsrl.sb3.agents import ALGO_CLASSES
-from gsrl.train import make_eval_env, make_training_env
+from gsrl.train import make_eval_env
 
 
 @dataclass
@@ -57,9 +60,12 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
     if episodes < 1:
         raise ConfigError(f"episodes={episodes} must be >= 1")
     cls = ALGO_CLASSES[config.backbone]
-    # HerReplayBuffer needs an env to rebuild; the training env is cheap to make
-    env = make_training_env(config, EnvGoalProposer())
-    model = cls.load(checkpoint, env=env, device=config.device)
+    # Only the policy is needed: rebuild a one-slot plain HER buffer instead of the run's
+    # (HerReplayBuffer needs an env to rebuild; the training env is cheap to make).
+    env = DummyVecEnv([lambda: Monitor(make_env(config.env))])
+    model = cls.load(checkpoint, env=env, device=config.device,
+                     custom_objects={"buffer_size": 1, "replay_buffer_class": HerReplayBuffer,
+                                     "replay_buffer_kwargs": {}})
     eval_env = make_eval_env(config)
     if seed is not None:
         eval_env.seed(seed)

@@ -21,7 +21,6 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import torch as th
 import yaml
@@ -31,13 +30,12 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from gsrl.agent import Agent, make_agent
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
 from gsrl.envs.presets import get_preset, make_env
 from gsrl.plotting import plot_learning_curve
-from gsrl.proposers.base import EnvGoalProposer, GoalProposer
-from gsrl.sb3.agents import make_model, resolve_backbone
+from gsrl.sb3.agents import resolve_backbone
 from gsrl.sb3.callbacks import EpisodeStatsCallback, EvalReporter
-from gsrl.sb3.wrappers import BehaviourGoalWrapper
 from gsrl.summary import curve_summary, read_eval_curve
 
 
@@ -77,20 +75,13 @@ def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
     return path
 
 
-def make_proposer(config: TrainConfig) -> GoalProposer:
-    """The goal proposer of ``config.algo`` (HER: the env's own goal)."""
-    if config.algo == "her":
-        return EnvGoalProposer()
-    raise ConfigError(f"algo={config.algo!r} has no goal proposer")  # validate() prevents this
-
-
-def make_training_env(config: TrainConfig, proposer: GoalProposer) -> DummyVecEnv:
-    """Training VecEnv: env -> BehaviourGoalWrapper(proposer) -> Monitor, seeded by SB3."""
-
-    def build() -> gym.Env:
-        return Monitor(BehaviourGoalWrapper(make_env(config.env), proposer))
-
-    return DummyVecEnv([build])
+def build_agent(config: TrainConfig) -> Agent:
+    """The agent of ``config`` on its built-in env, with the env preset's discretiser bounds,
+    step size and cell mode."""
+    preset = get_preset(config.env)
+    return make_agent(lambda: make_env(config.env), config, goal_low=preset.goal_low,
+                      goal_high=preset.goal_high, max_step=preset.max_step,
+                      exact_cells=preset.exact_cells)
 
 
 def make_eval_env(config: TrainConfig) -> DummyVecEnv:
@@ -123,16 +114,10 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     path = prepare_run_dir(run_dir, overwrite=overwrite)
     th.set_num_threads(config.threads)
 
-    proposer = make_proposer(config)
-    env = make_training_env(config, proposer)
-    try:
-        backbone = resolve_backbone(config, env.action_space)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
-    config = apply_overrides(config, {"backbone": backbone})
+    agent = build_agent(config)
+    model, env = agent.model, agent.env
+    config = apply_overrides(config, {"backbone": resolve_backbone(config, env.action_space)})
     (path / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
-
-    model = make_model(config, env)
     model.set_logger(configure(str(path), ["csv", "tensorboard"]))
     eval_env = make_eval_env(config)
 
@@ -146,8 +131,8 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
                            eval_freq=config.eval_freq, log_path=str(path),
                            deterministic=True, callback_after_eval=reporter, verbose=0)
     start = time.perf_counter()
-    model.learn(total_timesteps=config.steps, callback=CallbackList([eval_cb,
-                                                                     EpisodeStatsCallback()]),
+    model.learn(total_timesteps=config.steps, callback=CallbackList(
+        [eval_cb, EpisodeStatsCallback(agent.feed, agent.proposer)]),
                 progress_bar=config.progress_bar, log_interval=4)
     seconds = time.perf_counter() - start
     model.save(path / "model.zip")

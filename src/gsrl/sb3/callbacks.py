@@ -8,6 +8,9 @@ from collections.abc import Callable
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
+from gsrl.proposers.base import GoalProposer
+from gsrl.proposers.graph_feed import GraphFeed
+
 
 class EpisodeStatsCallback(BaseCallback):
     """Log, per finished training episode (averaged between dumps):
@@ -15,14 +18,24 @@ class EpisodeStatsCallback(BaseCallback):
     - ``goal/reached``: the behaviour goal was reached at the last step;
     - ``goal/distance_to_target``: distance from the behaviour goal to the real target;
     - ``rollout/target_success``: the real target was reached at the last step;
-    - ``rollout/episodes``: episodes so far.
+    - ``rollout/episodes``: episodes so far;
+    - ``graph/nodes``, ``graph/edges``, ``graph/boundary`` from the graph feed (App. F.5);
+    - the proposer's per-episode figures (GSRL: ``goal/group``, ``goal/selector_hit``,
+      ``goal/selector_loss``, ...);
+    - ``related/episodes``: episodes related to the last update phase's anchors (GSRL).
 
     Reads the infos written by :class:`gsrl.sb3.wrappers.BehaviourGoalWrapper`.
+
+    :param feed: the run's graph feed (``None``: no graph statistics)
+    :param proposer: the run's goal proposer (its ``stats`` dict is logged, if any)
     """
 
-    def __init__(self) -> None:
+    def __init__(self, feed: GraphFeed | None = None, proposer: GoalProposer | None = None
+                 ) -> None:
         super().__init__()
         self.episodes = 0
+        self.feed = feed
+        self.proposer = proposer
 
     def _on_step(self) -> bool:
         dones = self.locals["dones"]
@@ -38,6 +51,15 @@ class EpisodeStatsCallback(BaseCallback):
                                          - np.asarray(info["target_goal"])))
                 self.logger.record_mean("goal/distance_to_target", d)
             self.logger.record("rollout/episodes", self.episodes)
+            if self.feed is not None:
+                for key, value in self.feed.stats().items():
+                    self.logger.record(key, value)
+            for key, value in getattr(self.proposer, "stats", {}).items():
+                self.logger.record_mean(key, value)
+            buffer = getattr(self.model, "replay_buffer", None)
+            related = getattr(buffer, "last_related_episodes", None)
+            if related is not None:
+                self.logger.record_mean("related/episodes", float(related))
         return True
 
 

@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from gsrl.proposers.base import GoalProposer
+from gsrl.proposers.graph_feed import GraphFeed
 
 
 def goal_success(env: gym.Env, achieved_goal: np.ndarray, goal: np.ndarray,
@@ -42,17 +43,22 @@ class BehaviourGoalWrapper(gym.Wrapper):
 
     :param env: a goal-conditioned env (dict observation with ``desired_goal``)
     :param proposer: chooses the behaviour goal at each reset
+    :param feed: optional graph feed, given every transition before the proposer chooses
+        (GSRL's map; HER runs keep a passive one for exploration statistics)
     """
 
-    def __init__(self, env: gym.Env, proposer: GoalProposer):
+    def __init__(self, env: gym.Env, proposer: GoalProposer, feed: GraphFeed | None = None):
         super().__init__(env)
         self.proposer = proposer
+        self.feed = feed
         self.behaviour_goal: np.ndarray | None = None
         self.target_goal: np.ndarray | None = None
         self._same_goal = True
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
+        if self.feed is not None:
+            self.feed.start_episode(obs)
         self.target_goal = np.array(obs["desired_goal"], copy=True)
         self.behaviour_goal = self.proposer.propose(obs)
         self._same_goal = bool(np.array_equal(self.behaviour_goal, self.target_goal))
@@ -60,6 +66,8 @@ class BehaviourGoalWrapper(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
+        if self.feed is not None:
+            self.feed.step(action, obs)
         info = dict(info)
         info["target_success"] = float(info.get("is_success", 0.0))
         if not self._same_goal:

@@ -1,0 +1,121 @@
+"""RelatedHerReplayBuffer (Eq. 7): the episode index follows SB3's circular buffer, and
+batches come from episodes touching N^1 of the anchor cells, relabelled by HER as usual."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from gsrl.core.discretiser import UniformDiscretiser
+from gsrl.core.graph import TransitionGraph
+from gsrl.envs.presets import make_env
+from gsrl.proposers.graph_feed import GraphFeed
+from gsrl.sb3.buffers import RelatedHerReplayBuffer
+
+EP_LEN = 10
+SPACE = spaces.Dict({
+    # observation = (episode id, t): lets a test trace every sampled transition to its episode
+    "observation": spaces.Box(-1, 1000, (2,), np.float32),
+    "achieved_goal": spaces.Box(0, 15, (2,), np.float32),
+    "desired_goal": spaces.Box(0, 15, (2,), np.float32),
+})
+
+
+def _feed() -> GraphFeed:
+    phi = UniformDiscretiser([0, 0], [15, 15], 15)  # unit cells
+    return GraphFeed(phi, TransitionGraph("continuous", max_degree=9), discrete_actions=False)
+
+
+def _path(episode: int) -> np.ndarray:
+    """Episode k walks right along row y = (k % 3) * 5 + 0.5; rows repeat every 3 episodes."""
+    y = (episode % 3) * 5 + 0.5
+    return np.array([[0.5 + t, y] for t in range(EP_LEN + 1)], dtype=np.float32)
+
+
+def _obs(episode: int, t: int, ag: np.ndarray) -> dict[str, np.ndarray]:
+    return {"observation": np.array([[episode, t]], np.float32), "achieved_goal": ag[None],
+            "desired_goal": np.array([[14.5, 14.5]], np.float32)}
+
+
+def _fill(buffer: RelatedHerReplayBuffer, feed: GraphFeed, episodes: range) -> None:
+    for e in episodes:
+        path = _path(e)
+        feed.start_episode({"observation": np.array([e, 0.0]), "achieved_goal": path[0]})
+        for t in range(EP_LEN):
+            nxt = _obs(e, t + 1, path[t + 1])
+            feed.step(np.zeros(2), {"observation": nxt["observation"][0],
+                                    "achieved_goal": path[t + 1]})
+            done = np.array([t == EP_LEN - 1])
+            buffer.add(_obs(e, t, path[t]), nxt, np.zeros((1, 2), np.float32),
+                       np.array([-1.0]), done, [{}])
+
+
+def _buffer(feed: GraphFeed, capacity_episodes: int, **kwargs) -> RelatedHerReplayBuffer:
+    env = DummyVecEnv([lambda: make_env("PointMaze-U")])
+    return RelatedHerReplayBuffer(capacity_episodes * EP_LEN, SPACE, spaces.Box(-1, 1, (2,)),
+                                  env, device="cpu", feed=feed, **kwargs)
+
+
+def _sampled_episodes(buffer: RelatedHerReplayBuffer, n: int = 40) -> np.ndarray:
+    ids = [buffer.sample(64).observations["observation"][:, 0].numpy() for _ in range(n)]
+    return np.unique(np.concatenate(ids)).astype(int)
+
+
+def test_related_batches_come_from_episodes_touching_the_anchor_neighbourhood() -> None:
+    feed = _feed()
+    buffer = _buffer(feed, capacity_episodes=10, related_fraction=1.0, related_anchor="last")
+    _fill(buffer, feed, range(5))  # rows: 0, 5, 10, 0, 5 -> last episode (4) is on row y=5.5
+    # anchor = final cell of episode 4 = (10, 5); N^1 holds only cells of row 5 -> episodes 1, 4
+    assert buffer.anchor_cells.tolist() == [int(feed.discretiser(np.array([10.5, 5.5])))]
+    np.testing.assert_array_equal(_sampled_episodes(buffer), [1, 4])
+    assert buffer.last_related_episodes == 2
+
+
+def test_anchor_episode_mode_and_mixing_with_uniform() -> None:
+    feed = _feed()
+    buffer = _buffer(feed, capacity_episodes=10, related_fraction=1.0, related_anchor="episode")
+    _fill(buffer, feed, range(6))
+    np.testing.assert_array_equal(_sampled_episodes(buffer), [2, 5])  # row 10 episodes
+    buffer.related_fraction = 0.5
+    np.testing.assert_array_equal(_sampled_episodes(buffer), np.arange(6))  # uniform half
+    ids = np.concatenate([buffer.sample(256).observations["observation"][:, 0].numpy()
+                          for _ in range(20)])
+    share = np.isin(ids, [2, 5]).mean()  # 1/2 related + 1/2 * 2/6 uniform = 2/3
+    assert share == pytest.approx(0.5 + 0.5 * 2 / 6, abs=0.04)
+
+
+def test_index_forgets_episodes_overwritten_by_the_circular_buffer() -> None:
+    feed = _feed()
+    buffer = _buffer(feed, capacity_episodes=3, related_fraction=1.0, related_anchor="last")
+    _fill(buffer, feed, range(3))
+    assert sorted(buffer.episode_index.episode_ids().tolist()) == [0, 1, 2]
+    _fill(buffer, feed, range(3, 4))  # episode 3 (row 0) overwrites episode 0 (row 0)
+    assert sorted(buffer.episode_index.episode_ids().tolist()) == [1, 2, 3]
+    assert 0 not in buffer.episode_span
+    # the anchor row 0 was touched by episodes 0 and 3; 0 is gone from buffer and index
+    np.testing.assert_array_equal(_sampled_episodes(buffer), [3])
+    _fill(buffer, feed, range(4, 9))
+    assert sorted(buffer.episode_index.episode_ids().tolist()) == [6, 7, 8]
+    np.testing.assert_array_equal(_sampled_episodes(buffer), [8])  # row 10: 2, 5 forgotten
+
+
+def test_her_relabelling_is_unchanged() -> None:
+    feed = _feed()
+    buffer = _buffer(feed, capacity_episodes=10, related_fraction=1.0, related_anchor="last")
+    _fill(buffer, feed, range(4))
+    batch = buffer.sample(512)
+    ag = batch.next_observations["achieved_goal"].numpy()
+    goals = batch.observations["desired_goal"].numpy()
+    expected = make_env("PointMaze-U").unwrapped.compute_reward(ag, goals, None)
+    np.testing.assert_array_equal(batch.rewards.numpy().ravel(), expected)
+    relabelled = ~np.all(goals == [14.5, 14.5], axis=1)
+    assert relabelled.mean() == pytest.approx(0.8, abs=0.01)  # her_ratio, as plain HER
+
+
+def test_fraction_zero_is_plain_her_sampling() -> None:
+    feed = _feed()
+    buffer = _buffer(feed, capacity_episodes=10, related_fraction=0.0)
+    _fill(buffer, feed, range(5))
+    np.testing.assert_array_equal(_sampled_episodes(buffer), np.arange(5))

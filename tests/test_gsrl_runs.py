@@ -1,0 +1,77 @@
+"""Tiny end-to-end GSRL runs: every ablation preset on the continuous and the discrete maze,
+through the same code path as `gsrl train`."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gsrl.config import VARIANTS, build_config
+from gsrl.sb3.buffers import RelatedHerReplayBuffer
+from gsrl.train import train
+
+TINY = ["steps=800", "learning_starts=400", "gradient_steps=2", "batch_size=16",
+        "eval_freq=800", "eval_episodes=1", "net_arch=16,16", "progress_bar=false",
+        "gsrl.selector_steps=1"]
+
+
+def _rows(run_dir: Path) -> list[dict[str, str]]:
+    with open(run_dir / "progress.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _last(rows: list[dict[str, str]], key: str) -> float:
+    values = [float(r[key]) for r in rows if r.get(key, "") != ""]
+    assert values, f"{key} never logged"
+    return values[-1]
+
+
+@pytest.mark.parametrize("env_id", ["PointMaze-U", "GridMaze-U"])
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_every_variant_runs_and_logs_the_map(variant: str, env_id: str, tmp_path: Path) -> None:
+    config = build_config(None, [*TINY, f"env={env_id}", "algo=gsrl", f"gsrl.variant={variant}"])
+    assert config.gsrl.n_groups == VARIANTS[variant].get("n_groups", 3)
+    result = train(config, tmp_path / "run", echo=False)
+    rows = _rows(result.run_dir)
+    nodes, edges = _last(rows, "graph/nodes"), _last(rows, "graph/edges")
+    assert 1 < nodes <= edges  # a connected walk: at least one edge per new node
+    assert 0 < _last(rows, "graph/boundary") <= nodes
+    groups = [float(r["goal/group"]) for r in rows if r.get("goal/group", "")]
+    assert all(0 <= g <= config.gsrl.n_groups - 1 for g in groups)
+    if config.gsrl.n_groups == 1:
+        assert set(groups) == {0.0}
+    buffer = result.model.replay_buffer
+    assert isinstance(buffer, RelatedHerReplayBuffer)
+    assert buffer.related_fraction == config.gsrl.related_fraction
+    assert result.summary["total_timesteps"] == 800
+
+
+def test_discretisation_presets_change_the_graph_resolution(tmp_path: Path) -> None:
+    nodes = {}
+    for k in (10, 30):
+        config = build_config(None, [*TINY, "env=PointMaze-U", f"gsrl.variant=DISCRETE{k}",
+                                     "seed=3"])
+        result = train(config, tmp_path / f"k{k}", echo=False)
+        nodes[k] = _last(_rows(result.run_dir), "graph/nodes")
+    # the same random warm-up walk covers more, smaller cells at K = 30
+    assert nodes[30] > nodes[10]
+
+
+def test_her_logs_a_passive_graph_with_the_same_discretiser(tmp_path: Path) -> None:
+    config = build_config(None, [*TINY, "env=PointMaze-U", "algo=her"])
+    result = train(config, tmp_path / "her", echo=False)
+    rows = _rows(result.run_dir)
+    assert _last(rows, "graph/nodes") > 1
+    assert not any(r.get("goal/group", "") for r in rows)  # no GSRL goal choice
+    assert not isinstance(result.model.replay_buffer, RelatedHerReplayBuffer)
+
+
+def test_explicit_keys_beat_the_variant() -> None:
+    c = build_config(None, ["gsrl.variant=NOGroup", "gsrl.n_groups=4"])
+    assert c.gsrl.n_groups == 4
+    c = build_config(None, ["gsrl.variant=ALL"])
+    assert c.gsrl.related_fraction == 0.0 and c.gsrl.n_groups == 3
+    assert np.isclose(build_config(None, ["gsrl.variant=DISCRETE30"]).gsrl.bins, 30)
