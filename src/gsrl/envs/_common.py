@@ -33,6 +33,24 @@ def sparse_goal_reward(
     return reward
 
 
+def check_maze_arguments(env_name: str, goal_mode: str, goal_modes: tuple[str, ...],
+                         distance_threshold: float, render_mode: str | None,
+                         render_modes: list[str], resolution: int) -> None:
+    """Validate the constructor arguments both maze envs share.
+
+    :raises ValueError: naming the bad argument and what is allowed
+    """
+    if goal_mode not in goal_modes:
+        raise ValueError(f"goal_mode must be one of {goal_modes}, got {goal_mode!r}")
+    if distance_threshold <= 0:
+        raise ValueError(f"distance_threshold must be > 0, got {distance_threshold}")
+    if render_mode is not None and render_mode not in render_modes:
+        raise ValueError(f"render_mode {render_mode!r} is not supported by {env_name}; "
+                         f"supported: {render_modes} (or None)")
+    if int(resolution) < 1:
+        raise ValueError(f"render resolution must be >= 1, got {resolution}")
+
+
 class GoalRewardMixin:
     """``compute_reward`` for GoalEnv-style envs; the class sets ``distance_threshold``."""
 

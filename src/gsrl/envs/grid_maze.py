@@ -9,7 +9,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from gsrl.envs._common import AGENT_RGB, GOAL_RGB, GoalRewardMixin, blank_canvas, draw_disk
+from gsrl.envs._common import (
+    AGENT_RGB,
+    GOAL_RGB,
+    GoalRewardMixin,
+    blank_canvas,
+    check_maze_arguments,
+    draw_disk,
+)
 from gsrl.envs.layouts import MazeLayout, get_layout
 
 __all__ = ["ACTION_DELTAS", "ACTION_NAMES", "GridMazeEnv"]
@@ -108,19 +115,11 @@ class GridMazeEnv(GoalRewardMixin, gym.Env):
     ) -> None:
         super().__init__()
         self.layout: MazeLayout = get_layout(layout)
-        if goal_mode not in self.GOAL_MODES:
-            raise ValueError(f"goal_mode must be one of {self.GOAL_MODES}, got {goal_mode!r}")
+        check_maze_arguments(type(self).__name__, goal_mode, self.GOAL_MODES,
+                             distance_threshold, render_mode, self.metadata["render_modes"],
+                             render_pixels_per_cell)
         if int(start_noise) != start_noise or start_noise < 0:
             raise ValueError(f"start_noise must be a non-negative integer, got {start_noise}")
-        if distance_threshold <= 0:
-            raise ValueError(f"distance_threshold must be > 0, got {distance_threshold}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode {render_mode!r} is not supported by {type(self).__name__}; "
-                f"supported: {self.metadata['render_modes']} (or None)"
-            )
-        if int(render_pixels_per_cell) < 1:
-            raise ValueError("render_pixels_per_cell must be >= 1")
         self.goal_mode = goal_mode
         self.start_noise = int(start_noise)
         self.distance_threshold = float(distance_threshold)

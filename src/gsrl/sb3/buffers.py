@@ -56,6 +56,7 @@ class RelatedHerReplayBuffer(HerReplayBuffer):
         self.next_episode = 0
         self.anchor_cells: np.ndarray = np.zeros(0, dtype=np.int64)
         self._pool: np.ndarray | None = None
+        self._valid: np.ndarray | None = None
         self.last_related_episodes = 0
 
     def __getstate__(self) -> dict[str, Any]:
@@ -69,6 +70,7 @@ class RelatedHerReplayBuffer(HerReplayBuffer):
             infos: list[dict[str, Any]]) -> None:
         # SB3 invalidates the whole old episode when its first overwritten slot is reused:
         # the index must forget it at the same moment (so it is never "related" again).
+        self._valid = None
         if self.ep_length[self.pos, 0] > 0:
             old = int(self.episode_of[self.pos])
             if old >= 0 and self.episode_index.forget(old):
@@ -126,8 +128,12 @@ class RelatedHerReplayBuffer(HerReplayBuffer):
             return super().sample(batch_size, env)
         n_related = round(self.related_fraction * batch_size)
         related = np.random.choice(pool, size=n_related, replace=True)  # noqa: NPY002
-        uniform = np.random.choice(np.flatnonzero(self.ep_length[:, 0] > 0),  # noqa: NPY002
-                                   size=batch_size - n_related, replace=True)
+        n_uniform = batch_size - n_related
+        uniform = np.zeros(0, dtype=np.int64)
+        if n_uniform > 0:
+            if self._valid is None:  # valid (finished, not overwritten) transitions, per phase
+                self._valid = np.flatnonzero(self.ep_length[:, 0] > 0)
+            uniform = np.random.choice(self._valid, size=n_uniform, replace=True)  # noqa: NPY002
         # shuffle so related and uniform transitions share the real/virtual split evenly
         batch_indices = np.random.permutation(np.concatenate([related, uniform]))  # noqa: NPY002
         env_indices = np.zeros_like(batch_indices)
