@@ -48,6 +48,8 @@ class Agent:
     proposer: GoalProposer
     feed: GraphFeed | None
     env: DummyVecEnv
+    eval_wrapper: Callable[[gym.Env], gym.Env] | None = None
+    """wraps the evaluation env (e.g. a planner that sets subgoals); None: evaluate as is"""
 
 
 def goal_bounds(env: gym.Env, goal_low: Sequence[float] | None = None,

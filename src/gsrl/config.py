@@ -152,8 +152,11 @@ class TrainConfig:
     """env steps between evaluations on the evaluation goal"""
     eval_episodes: int = 10
     """episodes per evaluation (deterministic actions, success at the last step)"""
-    threads: int = 1
-    """torch CPU threads (1 measured fastest per run on 2 cores; see README)"""
+    threads: int = 2
+    """torch CPU threads for this run (2 measured 1.56x faster than 1 for one DDPG run on 2
+    cores; use 1 per run when several runs share the machine)"""
+    map_episodes: tuple[int, ...] = (10, 50, 100)
+    """GSRL: training episodes at which to save the map (graph, boundary, groups, goal)"""
     progress_bar: bool = True
     """show a progress bar while training"""
     device: str = "cpu"
@@ -175,6 +178,8 @@ class TrainConfig:
         _check_range("tau", self.tau, low=0.0, high=1.0, low_open=True)
         _check_range("action_noise", self.action_noise, low=0.0)
         _check_range("random_action_prob", self.random_action_prob, low=0.0, high=1.0)
+        if any(e < 1 for e in self.map_episodes):
+            raise ConfigError(f"map_episodes={list(self.map_episodes)}: episodes are >= 1")
         if not self.net_arch or any(n < 1 for n in self.net_arch):
             raise ConfigError(f"net_arch={list(self.net_arch)}: need one or more layer sizes >= 1")
         d = self.dqn

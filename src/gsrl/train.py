@@ -21,6 +21,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch as th
 import yaml
@@ -84,10 +85,18 @@ def build_agent(config: TrainConfig) -> Agent:
                       exact_cells=preset.exact_cells)
 
 
-def make_eval_env(config: TrainConfig) -> DummyVecEnv:
+def make_eval_env(config: TrainConfig, agent: Agent | None = None) -> DummyVecEnv:
     """Evaluation VecEnv: the real target (the preset's evaluation goal), never wrapped by a
-    proposer; seeded apart from the training env."""
-    env = DummyVecEnv([lambda: Monitor(make_env(config.env, evaluation=True))])
+    goal proposer (only by the agent's ``eval_wrapper``, e.g. a planner); seeded apart from
+    the training env."""
+
+    def build() -> gym.Env:
+        env = make_env(config.env, evaluation=True)
+        if agent is not None and agent.eval_wrapper is not None:
+            env = agent.eval_wrapper(env)
+        return Monitor(env)
+
+    env = DummyVecEnv([build])
     env.seed(config.seed + 10_000)
     return env
 
@@ -119,7 +128,7 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     config = apply_overrides(config, {"backbone": resolve_backbone(config, env.action_space)})
     (path / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
     model.set_logger(configure(str(path), ["csv", "tensorboard"]))
-    eval_env = make_eval_env(config)
+    eval_env = make_eval_env(config, agent)
 
     def report(step: int, rate: float, seconds: float) -> None:
         if echo:
