@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from gsrl.config import VARIANTS, build_config
+from gsrl.evaluate import evaluate_run
 from gsrl.sb3.buffers import RelatedHerReplayBuffer
 from gsrl.train import train
 
@@ -58,6 +59,14 @@ def test_discretisation_presets_change_the_graph_resolution(tmp_path: Path) -> N
         nodes[k] = _last(_rows(result.run_dir), "graph/nodes")
     # the same random warm-up walk covers more, smaller cells at K = 30
     assert nodes[30] > nodes[10]
+
+
+def test_a_gsrl_checkpoint_evaluates(tmp_path: Path) -> None:
+    config = build_config(None, [*TINY, "env=PointMaze-U", "algo=gsrl"])
+    run = train(config, tmp_path / "run", echo=False).run_dir
+    result = evaluate_run(run, episodes=2, seed=5)
+    assert result.episodes == 2 and result.success_rate in (0.0, 0.5, 1.0)
+    assert result.mean_return <= 0.0  # sparse -1/0 rewards over a 500-step episode
 
 
 def test_her_logs_a_passive_graph_with_the_same_discretiser(tmp_path: Path) -> None:

@@ -25,7 +25,8 @@ def _best(tmp_path: Path, *sets: str) -> float:
 
 
 def test_her_learns_pointmaze_u(tmp_path: Path) -> None:
-    # measured: seeds 0, 1, 2 reach 1.0 by 10k env steps
+    # measured: seed 0 reaches 1.0 at 10k env steps (eval every 5k); on PointMaze-U-Far
+    # seeds 0, 1, 2 reach 1.0 at 5k, 5k and 10k
     assert _best(tmp_path, "env=PointMaze-U", "algo=her", "steps=20000", "seed=0") >= 0.8
 
 
@@ -35,6 +36,8 @@ def test_dqn_her_learns_gridmaze_u(tmp_path: Path) -> None:
 
 
 def test_gsrl_learns_pointmaze_u_far(tmp_path: Path) -> None:
-    # measured: seeds 1 and 2 reach 1.0 by 10k env steps; seed 0 stays at 0 for 50k (README)
-    assert _best(tmp_path, "env=PointMaze-U-Far", "algo=gsrl", "steps=20000", "seed=1",
-                 "eval_freq=2500") >= 0.8
+    # measured (eval every 2.5k): seeds 1 and 2 reach 1.0 at 10k and 7.5k env steps; seed 0
+    # is trapped at a dead end and stays at 0.0 for 50k steps (see README, "GSRL vs HER")
+    best = [_best(tmp_path / f"s{seed}", "env=PointMaze-U-Far", "algo=gsrl", "steps=20000",
+                  f"seed={seed}", "eval_freq=2500") for seed in (0, 1, 2)]
+    assert sum(b >= 0.8 for b in best) >= 2, best
