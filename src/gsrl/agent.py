@@ -27,6 +27,11 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from gsrl.baselines._buffer import buffer_source
+from gsrl.baselines.cher import CHERReplayBuffer
+from gsrl.baselines.goalgan import LSGAN, GoalGANProposer
+from gsrl.baselines.map import LandmarkPlanner, PlannerWrapper, planner_from_config, pool_hook
+from gsrl.baselines.mega import AdaptiveCutoff, GoExploreWrapper, MEGAProposer
 from gsrl.config import ConfigError, TrainConfig
 from gsrl.core.discretiser import UniformDiscretiser
 from gsrl.core.graph import TransitionGraph
@@ -109,14 +114,19 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
                goal_low: Sequence[float] | None = None,
                goal_high: Sequence[float] | None = None, max_step: float | None = None,
                exact_cells: bool = False) -> Agent:
-    """Build the agent of ``config.algo`` (``gsrl`` or ``her``) on a goal env.
+    """Build the agent of ``config.algo`` on a goal env: ``gsrl``, ``her``, or a baseline
+    (``cher``: CHER's buffer; ``goalgan``, ``mega``: their goal proposers; ``map``: HER
+    training and MAP's landmark planner on the evaluation env, and on the training env with
+    ``map.train_planner``). Every method runs on discrete (DQN) and continuous actions.
 
     :param env: a Gymnasium GoalEnv, or a function making one (used for one training env)
     :param config: the run configuration
     :param goal_low: discretiser bounds (default: the env's ``achieved_goal`` space)
     :param goal_high: see ``goal_low``
-    :param max_step: largest per-axis goal change per step, for continuous ``|A|``
-    :param exact_cells: one discretiser bin per unit cell (grid envs)
+    :param max_step: largest per-axis goal change per step, for continuous ``|A|`` and MAP's
+        distance floor (``map.distance_floor``; no floor when None)
+    :param exact_cells: one discretiser bin per unit cell (grid envs; GoalGAN's goals are
+        then whole cells)
     """
     config.validate()
     base = env() if callable(env) and not isinstance(env, gym.Env) else env
@@ -140,13 +150,92 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
         buffer_class = RelatedHerReplayBuffer
         buffer_kwargs = {"feed": feed, "related_fraction": g.related_fraction,
                          "related_anchor": g.related_anchor}
-    else:
+    elif config.algo == "cher":
         proposer = EnvGoalProposer()
-    vec_env = DummyVecEnv([lambda: Monitor(BehaviourGoalWrapper(base, proposer, feed))])
+        c = config.cher
+        buffer_class = CHERReplayBuffer
+        buffer_kwargs = {"candidate_factor": c.candidate_factor, "subset_size": c.subset_size,
+                         "lambda_start": c.lambda_start, "lambda_growth": c.lambda_growth,
+                         "proximity": c.proximity}
+    elif config.algo == "mega":
+        e = config.mega
+        horizon = base.spec.max_episode_steps if base.spec and base.spec.max_episode_steps \
+            else 200
+        cutoff = AdaptiveCutoff(e.initial_cutoff, config.gamma, int(horizon), e.cutoff_low,
+                                e.cutoff_high, e.cutoff_window)
+        proposer = MEGAProposer(cutoff, e.candidates, e.kde_samples, e.bandwidth,
+                                seed=config.seed + 1)
+    elif config.algo == "goalgan":
+        proposer = _goalgan_proposer(config, base, goal_low, goal_high, exact_cells)
+    else:  # her, map: the env's own goals
+        proposer = EnvGoalProposer()
+    planner = planner_from_config(config, seed_offset=2, max_step=max_step) \
+        if config.algo == "map" else None
+
+    go_explore: list[GoExploreWrapper] = []
+
+    def build_train_env() -> gym.Env:
+        env: gym.Env = BehaviourGoalWrapper(base, proposer, feed)
+        if planner is not None and config.map.train_planner:
+            env = PlannerWrapper(env, planner, config.map.replan_every, relabel_reward=True)
+        if isinstance(proposer, MEGAProposer) and config.mega.go_explore > 0:
+            env = GoExploreWrapper(env, config.mega.go_explore, proposer.report_reached)
+            proposer.outcomes_from_wrapper = True  # success = reached at any step (mrl)
+            go_explore.append(env)
+        return Monitor(env)
+
+    vec_env = DummyVecEnv([build_train_env])
     try:
         resolve_backbone(config, vec_env.action_space)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     model = make_model(config, vec_env, buffer_class, buffer_kwargs)
-    proposer.set_value_function(value_function(model))
-    return Agent(model, proposer, feed, vec_env)
+    if go_explore:  # MEGA: random actions once the behaviour goal has been reached
+        model.extra_random_prob = go_explore[0].random_prob  # type: ignore[attr-defined]
+    value_fn = value_function(model)
+    proposer.set_value_function(value_fn)
+    buffer = model.replay_buffer
+    assert isinstance(buffer, HerReplayBuffer)
+    if isinstance(proposer, (MEGAProposer, GoalGANProposer)):
+        proposer.set_state_source(buffer_source(buffer))
+    eval_wrapper: Callable[[gym.Env], gym.Env] | None = None
+    if planner is not None:
+        planner.value_fn = value_fn
+        planner.source = buffer_source(buffer)
+        # the pool of states the planner needs at `gsrl eval`, saved in model.zip
+        model.before_save = [pool_hook(buffer,  # type: ignore[attr-defined]
+                                       config.map.saved_pool, config.seed)]
+        if config.map.eval_planner:
+            eval_wrapper = map_eval_wrapper(config, planner)
+    return Agent(model, proposer, feed, vec_env, eval_wrapper)
+
+
+def map_eval_wrapper(config: TrainConfig, planner: LandmarkPlanner
+                     ) -> Callable[[gym.Env], gym.Env]:
+    """MAP's test-time planning: wrap an evaluation env so the policy sees the planner's
+    subgoals while success and reward stay those of the real target.
+
+    The evaluation planner shares the training planner's critic and states but has its own
+    generator, so evaluation does not perturb training's random stream.
+    """
+
+    def wrap(env: gym.Env) -> gym.Env:
+        own = planner_from_config(config, planner.value_fn, planner.source, seed_offset=3,
+                                  max_step=planner.max_step)
+        return PlannerWrapper(env, own, config.map.replan_every, relabel_reward=False)
+
+    return wrap
+
+
+def _goalgan_proposer(config: TrainConfig, env: gym.Env, goal_low: Sequence[float] | None,
+                      goal_high: Sequence[float] | None, exact_cells: bool) -> GoalGANProposer:
+    gg = config.goalgan
+    low, high = goal_bounds(env, goal_low, goal_high)
+    if exact_cells:  # grid envs: bounds are cell edges (-0.5, W - 0.5); goals are cell centres
+        low, high = np.ceil(low), np.floor(high)
+    gan = LSGAN(len(low), gg.noise_size, gg.generator_layers, gg.discriminator_layers, gg.lr,
+                gg.batch_size, seed=config.seed + 4)
+    return GoalGANProposer(low, high, gan, gg.new_goals, gg.old_goals, gg.attempts, gg.r_min,
+                           gg.r_max, gg.goal_noise, gg.collection_eps,
+                           (gg.outer_iters, gg.discriminator_iters, gg.generator_iters),
+                           gg.pretrain_samples, round_goals=exact_cells, seed=config.seed + 5)

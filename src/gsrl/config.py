@@ -26,7 +26,7 @@ class ConfigError(ValueError):
     """A configuration key or value is not allowed (the message is one line)."""
 
 
-ALGOS = ("her", "gsrl")
+ALGOS = ("her", "gsrl", "cher", "goalgan", "map", "mega")
 BACKBONES = ("auto", "ddpg", "td3", "sac", "dqn")
 
 # Sec. 4 / Fig. 6 g-h / Table 1: every ablation is a preset of the same code, not a fork.
@@ -98,13 +98,120 @@ class GSRLConfig:
 
 
 @dataclass
+class CHERConfig:
+    """CHER's curriculum over relabelled goals (Fang et al. 2019; their code's defaults)."""
+
+    candidate_factor: float = 2.0
+    """relabelled candidates per minibatch element (CHER: 128 candidates for 64 picks)"""
+    subset_size: int = 3
+    """stochastic greedy: candidates scored per pick (CHER's code: 3); 0 = full greedy"""
+    lambda_start: float = 1.0
+    """weight of goal proximity at the first batch (CHER: 1)"""
+    lambda_growth: float = 1e-4
+    """lambda = lambda_start * (1 + lambda_growth)^t, t = sampled batches (CHER: 1e-4)"""
+    proximity: str = "desired"
+    """proximity reference: desired (the transition's desired goal, the paper) or achieved
+    (its achieved goal at t, CHER's code)"""
+
+
+@dataclass
+class GoalGANConfig:
+    """GoalGAN's goal curriculum (Florensa et al. 2018; rllab-curriculum defaults)."""
+
+    r_min: float = 0.1
+    """R_min: lower success bound of goals of intermediate difficulty (GOID)"""
+    r_max: float = 0.9
+    """R_max: upper success bound of GOID goals"""
+    new_goals: int = 8
+    """generated goals per round (theirs: 200 new : 100 old per TRPO iteration)"""
+    old_goals: int = 4
+    """goals replayed from past GOID goals per round"""
+    attempts: int = 2
+    """training episodes per goal per round: its success-rate estimate (2: GOID = 1 of 2)"""
+    goal_noise: float = 0.5
+    """std of Gaussian noise added to generated goals, goal units (theirs: 0.5)"""
+    collection_eps: float = 0.3
+    """a GOID goal is replayed only if no stored one is this close (theirs: coll_eps 0.3)"""
+    noise_size: int = 4
+    """generator input noise dimensions (theirs: 4)"""
+    generator_layers: tuple[int, ...] = (256, 256)
+    """generator hidden layers, ReLU (theirs: 256, 256)"""
+    discriminator_layers: tuple[int, ...] = (128, 128)
+    """discriminator hidden layers, ReLU (theirs: 128, 128)"""
+    lr: float = 1e-3
+    """Adam learning rate of generator and discriminator (theirs: 1e-3)"""
+    batch_size: int = 128
+    """GAN minibatch (theirs: 128)"""
+    outer_iters: int = 5
+    """GAN outer iterations per round (theirs: 5)"""
+    discriminator_iters: int = 200
+    """discriminator steps per outer iteration (theirs: 200)"""
+    generator_iters: int = 5
+    """generator steps per outer iteration (theirs: 5)"""
+    pretrain_samples: int = 1000
+    """warm-up achieved goals the GAN is first trained on, all labelled good (smart_init)"""
+
+
+@dataclass
+class MAPConfig:
+    """MAP's landmark planner (Huang et al. 2019; their 2D-maze script's settings)."""
+
+    n_landmarks: int = 100
+    """landmarks chosen by farthest point sampling (their 2D maze: 100)"""
+    initial_samples: int = 500
+    """stored achieved goals FPS chooses landmarks from (their 2D maze: 500)"""
+    edge_cutoff: float = 4.0
+    """edges longer than this many steps are removed, except each node's nearest neighbour
+    (theirs: clip_v = -4)"""
+    far_threshold: float = 10.0
+    """plan via landmarks only when the target is estimated farther, in steps (theirs: -10)"""
+    heat: float = 0.9
+    """subgoal sampled from softmax(-heat * path length) (theirs: 0.9); 0 = shortest path"""
+    replan_every: int = 1
+    """env steps between subgoal choices (theirs: every step)"""
+    distance_floor: bool = True
+    """no critic distance shorter than the goal-space gap / the env's max step per axis (a
+    guard against SB3's unclipped critic over-estimating; theirs: none)"""
+    eval_planner: bool = True
+    """evaluate with the planner (their test-time setting); false = plain policy"""
+    train_planner: bool = False
+    """also plan during training (theirs: no, training is plain HER)"""
+    saved_pool: int = 10_000
+    """stored states saved with the model for planning at `gsrl eval`"""
+
+
+@dataclass
+class MEGAConfig:
+    """MEGA's minimum-density goal choice (Pitis et al. 2020; mrl's defaults)."""
+
+    candidates: int = 100
+    """achieved goals sampled from the buffer per choice (MEGA: 100)"""
+    kde_samples: int = 10_000
+    """achieved goals the KDE is refitted on before each choice (MEGA: 10000)"""
+    bandwidth: float = 0.1
+    """Gaussian KDE bandwidth on normalised goals (MEGA: 0.1)"""
+    initial_cutoff: float = -3.0
+    """starting (and largest) value cutoff for reachable goals (mrl: -3)"""
+    cutoff_low: float = 0.3
+    """behaviour-goal success rate at or below which the cutoff rises by 1 (mrl: 0.3)"""
+    cutoff_high: float = 0.7
+    """success rate at or above which the cutoff falls by 1 (mrl: 0.7)"""
+    cutoff_window: int = 10
+    """behaviour-goal outcomes per cutoff adjustment (mrl: 10)"""
+    go_explore: float = 0.1
+    """go-explore: extra random-action probability per step at which the behaviour goal was
+    already reached this episode (mrl: go_eexplore 0.1); 0 = off"""
+
+
+@dataclass
 class TrainConfig:
     """Everything one training run needs (CleanRL style: one field, one line of help)."""
 
     env: str = "PointMaze-U"
     """environment id (see `gsrl envs`)"""
     algo: str = "gsrl"
-    """method: gsrl (the paper) or her (DDPG/DQN + HER alone)"""
+    """method: gsrl (the paper), her (DDPG/DQN + HER alone), or a baseline: cher, goalgan,
+    map, mega"""
     backbone: str = "auto"
     """off-policy learner: auto (ddpg: continuous, dqn: discrete actions), ddpg, td3, sac, dqn"""
     steps: int = 100_000
@@ -144,6 +251,14 @@ class TrainConfig:
     """DQN-only settings"""
     gsrl: GSRLConfig = field(default_factory=GSRLConfig)
     """GSRL-only settings"""
+    cher: CHERConfig = field(default_factory=CHERConfig)
+    """CHER-only settings"""
+    goalgan: GoalGANConfig = field(default_factory=GoalGANConfig)
+    """GoalGAN-only settings"""
+    map: MAPConfig = field(default_factory=MAPConfig)
+    """MAP-only settings"""
+    mega: MEGAConfig = field(default_factory=MEGAConfig)
+    """MEGA-only settings"""
     graph_stats: bool = True
     """log graph/nodes, graph/edges, graph/boundary for every algo (HER: a passive graph)"""
 
@@ -201,7 +316,54 @@ class TrainConfig:
                      "selector_batch", "epsilon_labels"):
             _check_range(f"gsrl.{name}", getattr(g, name), low=1)
         _check_range("gsrl.selector_steps", g.selector_steps, low=0)
+        self._validate_baselines()
         return self
+
+    def _validate_baselines(self) -> None:
+        c = self.cher
+        _check_range("cher.candidate_factor", c.candidate_factor, low=1.0)
+        _check_range("cher.subset_size", c.subset_size, low=0)
+        _check_range("cher.lambda_start", c.lambda_start, low=0.0)
+        _check_range("cher.lambda_growth", c.lambda_growth, low=0.0)
+        _check_choice("cher.proximity", c.proximity, ("desired", "achieved"))
+        gg = self.goalgan
+        _check_range("goalgan.r_min", gg.r_min, low=0.0, high=1.0)
+        _check_range("goalgan.r_max", gg.r_max, low=0.0, high=1.0)
+        if gg.r_min > gg.r_max:
+            raise ConfigError(f"goalgan.r_min={gg.r_min} must be <= goalgan.r_max={gg.r_max}")
+        for name in ("new_goals", "attempts", "noise_size", "batch_size", "outer_iters",
+                     "pretrain_samples"):
+            _check_range(f"goalgan.{name}", getattr(gg, name), low=1)
+        for name in ("old_goals", "discriminator_iters", "generator_iters"):
+            _check_range(f"goalgan.{name}", getattr(gg, name), low=0)
+        _check_range("goalgan.goal_noise", gg.goal_noise, low=0.0)
+        _check_range("goalgan.collection_eps", gg.collection_eps, low=0.0)
+        _check_range("goalgan.lr", gg.lr, low=0.0, low_open=True)
+        for name in ("generator_layers", "discriminator_layers"):
+            layers = getattr(gg, name)
+            if not layers or any(n < 1 for n in layers):
+                raise ConfigError(f"goalgan.{name}={list(layers)}: need one or more layer "
+                                  "sizes >= 1")
+        m = self.map
+        for name in ("n_landmarks", "initial_samples", "replan_every", "saved_pool"):
+            _check_range(f"map.{name}", getattr(m, name), low=1)
+        if m.n_landmarks > m.initial_samples:
+            raise ConfigError(f"map.n_landmarks={m.n_landmarks} must be <= "
+                              f"map.initial_samples={m.initial_samples}")
+        _check_range("map.edge_cutoff", m.edge_cutoff, low=0.0, low_open=True)
+        _check_range("map.far_threshold", m.far_threshold, low=0.0)
+        _check_range("map.heat", m.heat, low=0.0)
+        e = self.mega
+        for name in ("candidates", "kde_samples", "cutoff_window"):
+            _check_range(f"mega.{name}", getattr(e, name), low=1)
+        _check_range("mega.bandwidth", e.bandwidth, low=0.0, low_open=True)
+        _check_range("mega.go_explore", e.go_explore, low=0.0, high=1.0)
+        _check_range("mega.initial_cutoff", e.initial_cutoff, high=0.0)
+        _check_range("mega.cutoff_low", e.cutoff_low, low=0.0, high=1.0)
+        _check_range("mega.cutoff_high", e.cutoff_high, low=0.0, high=1.0)
+        if e.cutoff_low >= e.cutoff_high:
+            raise ConfigError(f"mega.cutoff_low={e.cutoff_low} must be < "
+                              f"mega.cutoff_high={e.cutoff_high}")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples as lists), suitable for YAML/JSON."""
@@ -453,7 +615,9 @@ def _field_docs() -> dict[str, str]:
 
     docs: dict[str, str] = {}
     tree = ast.parse(inspect.getsource(__import__(__name__, fromlist=["_"])))
-    sections = {"TrainConfig": "", "DQNConfig": "dqn.", "GSRLConfig": "gsrl."}
+    sections = {"TrainConfig": "", "DQNConfig": "dqn.", "GSRLConfig": "gsrl.",
+                "CHERConfig": "cher.", "GoalGANConfig": "goalgan.", "MAPConfig": "map.",
+                "MEGAConfig": "mega."}
     for node in tree.body:
         if isinstance(node, ast.ClassDef) and node.name in sections:
             body = node.body

@@ -1,5 +1,9 @@
 """Evaluate a saved run on its evaluation goal (deterministic actions, success at the last
-step), as during training."""
+step), as during training.
+
+MAP runs (``--algo map``) are evaluated with their landmark planner, as during training
+(``map.eval_planner``, default true): the planner's states come from the pool saved in
+``model.zip`` (the replay buffer itself is not saved)."""
 
 from __future__ import annotations
 
@@ -13,9 +17,12 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from gsrl.agent import Agent, map_eval_wrapper
+from gsrl.baselines.map import planner_from_config, saved_pool_source
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
-from gsrl.envs.presets import make_env
-from gsrl.sb3.agents import ALGO_CLASSES
+from gsrl.envs.presets import get_preset, make_env
+from gsrl.proposers.base import EnvGoalProposer
+from gsrl.sb3.agents import ALGO_CLASSES, value_function
 from gsrl.train import make_eval_env
 
 
@@ -66,7 +73,17 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
     model = cls.load(checkpoint, env=env, device=config.device,
                      custom_objects={"buffer_size": 1, "replay_buffer_class": HerReplayBuffer,
                                      "replay_buffer_kwargs": {}})
-    eval_env = make_eval_env(config)
+    agent = None
+    if config.algo == "map" and config.map.eval_planner:
+        source = saved_pool_source(model)
+        if source is None:
+            raise ConfigError(f"{str(run_dir)!r} is a MAP run without a saved landmark pool "
+                              "in model.zip; set map.eval_planner: false in its config.yaml to "
+                              "evaluate the policy alone")
+        planner = planner_from_config(config, value_function(model), source,
+                                      max_step=get_preset(config.env).max_step)
+        agent = Agent(model, EnvGoalProposer(), None, env, map_eval_wrapper(config, planner))
+    eval_env = make_eval_env(config, agent)
     if seed is not None:
         eval_env.seed(seed)
     successes: list[float] = []

@@ -9,6 +9,7 @@ the actor's action L2 penalty, which would need a fork of ``TD3.train`` and is l
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -28,7 +29,12 @@ class RandomActionMixin:
     random one (HER baselines' ``random_eps``, F.3: 0.2), after the warm-up phase.
 
     Uses numpy's global generator, which SB3 seeds with the run's seed.
+
+    ``extra_random_prob`` (set on the model, never saved) may add a probability that changes
+    from step to step: MEGA's go-explore after the behaviour goal is reached.
     """
+
+    extra_random_prob: Callable[[], float] | None = None
 
     def __init__(self, *args: Any, random_action_prob: float = 0.0, **kwargs: Any):
         self.random_action_prob = float(random_action_prob)
@@ -38,9 +44,12 @@ class RandomActionMixin:
                        n_envs: int = 1) -> tuple[np.ndarray, np.ndarray]:
         action, buffer_action = super()._sample_action(  # type: ignore[misc]
             learning_starts, action_noise, n_envs)
-        if self.random_action_prob > 0.0 and self.num_timesteps >= learning_starts:  # type: ignore[attr-defined]
+        p = self.random_action_prob
+        if self.extra_random_prob is not None:
+            p = min(1.0, p + self.extra_random_prob())
+        if p > 0.0 and self.num_timesteps >= learning_starts:  # type: ignore[attr-defined]
             # numpy's global generator on purpose: SB3 seeds it with the run's seed
-            mask = np.random.random(n_envs) < self.random_action_prob  # noqa: NPY002
+            mask = np.random.random(n_envs) < p  # noqa: NPY002
             if mask.any():
                 # the buffer stores actions scaled to [-1, 1]; the env gets them unscaled
                 shape = (int(mask.sum()), *buffer_action.shape[1:])
@@ -52,20 +61,61 @@ class RandomActionMixin:
         return action, buffer_action
 
 
-class ExploringDDPG(RandomActionMixin, DDPG):
+class SaveHooksMixin:
+    """Run ``model.before_save`` hooks (never saved themselves) right before SB3's ``save()``.
+
+    A hook may set plain attributes on the model, which SB3 then saves in ``model.zip`` and
+    restores on ``load()``: MAP stores the pool of states its planner needs at ``gsrl eval``
+    (the replay buffer itself is not saved).
+    """
+
+    before_save: list[Callable[[Any], None]]
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(),  # type: ignore[misc]
+                "before_save", "extra_random_prob"]
+
+    def save(self, *args: Any, **kwargs: Any) -> None:
+        for hook in getattr(self, "before_save", ()):
+            hook(self)
+        super().save(*args, **kwargs)  # type: ignore[misc]
+
+
+class ExploringDDPG(SaveHooksMixin, RandomActionMixin, DDPG):
     """SB3 DDPG with F.3's random-action probability."""
 
 
-class ExploringTD3(RandomActionMixin, TD3):
+class ExploringTD3(SaveHooksMixin, RandomActionMixin, TD3):
     """SB3 TD3 with F.3's random-action probability."""
 
 
-class ExploringSAC(RandomActionMixin, SAC):
+class ExploringSAC(SaveHooksMixin, RandomActionMixin, SAC):
     """SB3 SAC with F.3's random-action probability."""
 
 
+class GoalDQN(SaveHooksMixin, DQN):
+    """SB3 DQN (epsilon-greedy) with the save hooks and the same ``extra_random_prob`` hook as
+    :class:`RandomActionMixin`: with that probability a uniformly random discrete action."""
+
+    extra_random_prob: Callable[[], float] | None = None
+
+    def _sample_action(self, learning_starts: int, action_noise: Any = None,
+                       n_envs: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
+        if self.extra_random_prob is not None and self.num_timesteps >= learning_starts:
+            p = min(1.0, self.extra_random_prob())
+            mask = np.random.random(n_envs) < p  # noqa: NPY002 - seeded by SB3
+            if mask.any():
+                action = action.copy()
+                assert isinstance(self.action_space, spaces.Discrete)
+                action[mask] = np.random.randint(  # noqa: NPY002
+                    int(self.action_space.n), size=int(mask.sum()))
+                buffer_action = action
+        return action, buffer_action
+
+
 ALGO_CLASSES: dict[str, type[OffPolicyAlgorithm]] = {
-    "ddpg": ExploringDDPG, "td3": ExploringTD3, "sac": ExploringSAC, "dqn": DQN,
+    "ddpg": ExploringDDPG, "td3": ExploringTD3, "sac": ExploringSAC, "dqn": GoalDQN,
 }
 
 
@@ -121,7 +171,7 @@ def make_model(config: TrainConfig, env: VecEnv,
     )
     if backbone == "dqn":
         d = config.dqn
-        return DQN(**common, tau=1.0, target_update_interval=d.target_update_interval,
+        return GoalDQN(**common, tau=1.0, target_update_interval=d.target_update_interval,
                    exploration_fraction=d.exploration_fraction,
                    exploration_initial_eps=d.exploration_initial_eps,
                    exploration_final_eps=d.exploration_final_eps)
@@ -155,7 +205,8 @@ def value_function(model: OffPolicyAlgorithm) -> ValueFunction:
             tensor_obs, _ = policy.obs_to_tensor(obs)
             if isinstance(model, DQN):
                 q = model.q_net(tensor_obs)
-                return q.max(dim=1).values.cpu().numpy()
+                # amax, not max(dim=1): the latter took ~6 ms a call on a busy 2-core machine
+                return q.amax(dim=1).cpu().numpy()
             actions = policy.actor(tensor_obs)  # type: ignore[operator]
             q1 = policy.critic(tensor_obs, actions)[0]  # type: ignore[operator]
             return q1.squeeze(-1).cpu().numpy()
