@@ -17,7 +17,7 @@ pytestmark = pytest.mark.slow
 
 
 def _best(tmp_path: Path, *sets: str) -> float:
-    config = build_config(None, ["progress_bar=false", "threads=2", *sets])
+    config = build_config(None, ["progress_bar=false", *sets])
     result = train(config, tmp_path / "run", echo=False)
     best = result.summary["best_success"]
     assert best is not None
@@ -38,6 +38,7 @@ def test_dqn_her_learns_gridmaze_u(tmp_path: Path) -> None:
 def test_gsrl_learns_pointmaze_u_far(tmp_path: Path) -> None:
     # measured (eval every 2.5k): seeds 1 and 2 reach 1.0 at 10k and 7.5k env steps; seed 0
     # is trapped at a dead end and stays at 0.0 for 50k steps (see README, "GSRL vs HER")
+    # threads=1 as in benchmarks/gsrl_vs_her.py, so these are the first 20k steps of those runs
     best = [_best(tmp_path / f"s{seed}", "env=PointMaze-U-Far", "algo=gsrl", "steps=20000",
-                  f"seed={seed}", "eval_freq=2500") for seed in (0, 1, 2)]
+                  f"seed={seed}", "eval_freq=2500", "threads=1") for seed in (0, 1, 2)]
     assert sum(b >= 0.8 for b in best) >= 2, best
