@@ -1,18 +1,24 @@
-"""The ``gsrl`` command: ``train``, ``eval``, ``envs``, ``config``.
+"""The ``gsrl`` command: ``train``, ``eval``, ``envs``, ``config``, and for sweeps ``compare``,
+``reproduce``, ``plot``, ``map``.
 
 Bad input (unknown key, bad value, unknown env, malformed file) prints one line
-``gsrl: error: ...`` to stderr and exits with code 2, without touching existing runs.
+``gsrl: error: ...`` to stderr and exits with code 2, without touching existing runs. In a
+sweep, a run whose configuration fails (e.g. an unknown algorithm) is recorded as failed and the
+others go on; ``compare`` then exits with code 1.
 """
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from gsrl.config import ConfigError
+
+if TYPE_CHECKING:
+    from gsrl.experiments.sweep import SweepResult
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Graph Structured Reinforcement Learning (GSRL) and baselines on SB3.")
@@ -101,6 +107,128 @@ def config_keys() -> None:
     width = max(len(k) for k, _, _ in rows)
     for key, default, doc in rows:
         typer.echo(f"{key:<{width}}  {default:<20}  {doc}")
+
+
+def _exit_for(result: SweepResult) -> None:
+    if result.failed:
+        typer.echo(f"gsrl: {len(result.failed)} of {result.total} runs failed; their errors are "
+                   f"in {result.out}/runs/<run>/error.txt and {result.out}/summary.md", err=True)
+        raise typer.Exit(code=1)
+
+
+@app.command()
+def compare(
+    envs: Annotated[str, typer.Option(help="comma-separated env ids")],
+    algos: Annotated[str, typer.Option(help="comma-separated algorithm labels: NAME or "
+                                       "NAME[TAG] (a variant; its overrides via --set-algo)")],
+    out: Annotated[Path, typer.Option(help="sweep directory (re-run the same command there "
+                                      "to resume)")],
+    seeds: Annotated[int, typer.Option(help="seeds 0 .. N-1 per env and algorithm")] = 3,
+    steps: Annotated[int | None, typer.Option(help="env steps per run (default: the "
+                                              "config's)")] = None,
+    config: Annotated[Path | None, typer.Option(help="YAML file of config keys")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="override for every run: "
+                                                   "key=value (repeatable)")] = None,
+    set_algo: Annotated[list[str] | None, typer.Option(
+        "--set-algo", help="override for one algorithm label or method: ALGO:key=value, e.g. "
+                           "gsrl[NEIGH3]:gsrl.variant=NEIGH3 (repeatable)")] = None,
+    backend: Annotated[str, typer.Option(help="local (process pool) or ray")] = "local",
+    address: Annotated[str | None, typer.Option(help="Ray cluster address (default: start a "
+                                                "local Ray)")] = None,
+    workers: Annotated[int | None, typer.Option(help="parallel runs (default: the number of "
+                                                "cores)")] = None,
+) -> None:
+    """Run algorithms x seeds x envs (resumable) and write summary.csv, summary.md and plots."""
+    from gsrl.experiments.specs import split_list
+    from gsrl.experiments.sweep import compare as run_compare
+
+    try:
+        result = run_compare(split_list(envs), split_list(algos), seeds, out, steps=steps,
+                             sets=set_ or [], algo_sets=set_algo or [], config_file=config,
+                             backend=backend, workers=workers, address=address)
+    except ConfigError as exc:
+        _fail(str(exc))
+        return
+    _exit_for(result)
+
+
+@app.command()
+def reproduce(
+    name: Annotated[str | None, typer.Argument(help="experiment: fig6a, fig6e, fig6g, table1, "
+                                               "fig6h, related, f5")] = None,
+    full: Annotated[bool, typer.Option(help="the paper's budgets and 10 seeds")] = False,
+    out: Annotated[Path | None, typer.Option(help="sweep directory (default: "
+                                             "runs/reproduce/NAME[-full])")] = None,
+    backend: Annotated[str, typer.Option(help="local (process pool) or ray")] = "local",
+    address: Annotated[str | None, typer.Option(help="Ray cluster address")] = None,
+    workers: Annotated[int | None, typer.Option(help="parallel runs (default: the number of "
+                                                "cores)")] = None,
+    seeds: Annotated[int | None, typer.Option(help="override the preset's seeds")] = None,
+    steps: Annotated[int | None, typer.Option(help="override the preset's env steps")] = None,
+    list_: Annotated[bool, typer.Option("--list", help="list the experiments")] = False,
+) -> None:
+    """Run one of the paper's experiments as a sweep (resumable; see --list)."""
+    from gsrl.experiments.paper import reproduce as run_reproduce
+    from gsrl.experiments.presets import REPRODUCE
+
+    if list_ or name is None:
+        if name is None and not list_:
+            _fail(f"give an experiment name; choose one of: {', '.join(REPRODUCE)}")
+        width = max(len(k) for k in REPRODUCE)
+        for key, preset in REPRODUCE.items():
+            typer.echo(f"{key:<{width}}  {preset.what}\n{'':<{width}}  default: {preset.budget}; "
+                       f"--full: {preset.full_seeds} seeds x {preset.full_steps} steps")
+        return
+    try:
+        result = run_reproduce(name, full=full, out=out, backend=backend, workers=workers,
+                               address=address, seeds=seeds, steps=steps)
+    except ConfigError as exc:
+        _fail(str(exc))
+        return
+    _exit_for(result)
+
+
+@app.command()
+def plot(
+    sweep_dir: Annotated[Path, typer.Argument(help="a sweep directory (gsrl compare --out)")],
+) -> None:
+    """Redraw a sweep's tables and pictures from its logged files."""
+    from gsrl.experiments.sweep import write_outputs
+
+    if not (sweep_dir / "runs").is_dir():
+        _fail(f"{str(sweep_dir)!r} is not a sweep directory (no runs/ inside)")
+    md, plots = write_outputs(sweep_dir)
+    if md is None or not plots:
+        raise typer.Exit(code=1)
+
+
+@app.command("map")
+def map_(
+    run_dir: Annotated[Path, typer.Argument(help="a run directory with maps/*.npz")],
+    episodes: Annotated[str | None, typer.Option(help="comma-separated episodes, e.g. "
+                                                 "10,50,100 (default: every snapshot)")] = None,
+) -> None:
+    """Draw the map (Fig. 8 style) of a run at the saved episodes: RUN_DIR/maps/*.png."""
+    from gsrl.plotting import plot_run_maps
+
+    chosen: list[int] | None = None
+    if episodes is not None:
+        try:
+            chosen = [int(e) for e in episodes.replace(" ", "").split(",") if e]
+        except ValueError:
+            _fail(f"--episodes {episodes!r}: expected comma-separated integers")
+    if not (run_dir / "maps").is_dir():
+        _fail(f"{str(run_dir)!r} has no maps/ directory (map snapshots are saved at "
+              "map_episodes by runs with a graph)")
+    try:
+        paths = plot_run_maps(run_dir, chosen)
+    except FileNotFoundError as exc:
+        _fail(str(exc))
+        return
+    if not paths:
+        _fail(f"no map snapshots in {str(run_dir / 'maps')!r}")
+    for path in paths:
+        typer.echo(str(path))
 
 
 def main() -> None:

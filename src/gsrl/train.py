@@ -10,6 +10,8 @@ Run directory layout::
       model.zip           final checkpoint (SB3 format)
       summary.json        steps to 0.5/0.8/0.9 success, final/best success, wall-clock
       learning_curve.png  evaluation success vs env steps
+      maps/episode_{n:05d}.npz  the map after n training episodes, n in ``map_episodes``
+                          (runs with a graph; see :mod:`gsrl.sb3.map_callback`)
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from gsrl.envs.presets import get_preset, make_env
 from gsrl.plotting import plot_learning_curve
 from gsrl.sb3.agents import resolve_backbone
 from gsrl.sb3.callbacks import EpisodeStatsCallback, EvalReporter
+from gsrl.sb3.map_callback import MapSnapshotCallback
 from gsrl.summary import curve_summary, read_eval_curve
 
 
@@ -139,9 +142,11 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     eval_cb = EvalCallback(eval_env, n_eval_episodes=config.eval_episodes,
                            eval_freq=config.eval_freq, log_path=str(path),
                            deterministic=True, callback_after_eval=reporter, verbose=0)
+    maps_cb = MapSnapshotCallback(agent.feed, agent.proposer, path, config.map_episodes,
+                                  config.env)
     start = time.perf_counter()
     model.learn(total_timesteps=config.steps, callback=CallbackList(
-        [eval_cb, EpisodeStatsCallback(agent.feed, agent.proposer)]),
+        [eval_cb, EpisodeStatsCallback(agent.feed, agent.proposer), maps_cb]),
                 progress_bar=config.progress_bar, log_interval=4)
     seconds = time.perf_counter() - start
     model.save(path / "model.zip")

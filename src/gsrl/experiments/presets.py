@@ -1,0 +1,120 @@
+"""The paper's experiments as data: ``gsrl reproduce NAME`` runs one of :data:`REPRODUCE`.
+
+Each preset is a sweep (envs x algorithm labels x seeds) with its own overrides. The default
+budgets are sized so a preset finishes in under an hour on a 2-core machine with 2 local
+workers (times in each preset's ``budget`` line were measured there); ``--full`` uses
+:attr:`ReproducePreset.full_steps`, 10 seeds and 100 evaluation episodes per point (App. F.2:
+"estimated by 10^2 samples"). The paper does not state the x-axis budgets of Fig. 6 in its
+text; the full budgets are ours (100k env steps on the U-maze, more for the larger mazes).
+
+Variants are algorithm labels with per-label overrides (``gsrl[NEIGH3]`` with
+``gsrl.variant=NEIGH3``), the same general mechanism as ``gsrl compare --set-algo``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class ReproducePreset:
+    """One of the paper's experiments as a sweep.
+
+    :param name: preset name (``gsrl reproduce NAME``)
+    :param what: the figure or table it reproduces
+    :param envs: environment ids
+    :param algos: algorithm labels
+    :param algo_sets: ``ALGO:key=value`` overrides (variants)
+    :param sets: overrides for every run
+    :param steps: default env steps per run
+    :param seeds: default number of seeds
+    :param full_steps: ``--full`` env steps per run
+    :param full_seeds: ``--full`` seeds
+    :param full_sets: extra overrides with ``--full``
+    :param budget: what the default costs on the 2-core machine
+    :param out: default sweep directory name (presets sharing runs share it)
+    :param focus: which table answers the question (shown after the run)
+    """
+
+    name: str
+    what: str
+    envs: tuple[str, ...]
+    algos: tuple[str, ...]
+    algo_sets: tuple[str, ...] = ()
+    sets: tuple[str, ...] = ()
+    steps: int = 30_000
+    seeds: int = 3
+    full_steps: int = 100_000
+    full_seeds: int = 10
+    full_sets: tuple[str, ...] = ("eval_episodes=100",)
+    budget: str = ""
+    out: str = ""
+    focus: str = "summary"
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def out_name(self) -> str:
+        """Default sweep directory name (under ``runs/reproduce/``)."""
+        return self.out or self.name
+
+
+_EVAL = ("eval_freq=2500",)  # 12 points on a 30k curve (the config default is 5000)
+
+_GROUPS = ("NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3")
+_DISCRETE = ("DISCRETE10", "DISCRETE20", "DISCRETE30")
+_RELATED = ("ALL", "RELATED")
+
+
+def _variants(names: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    labels = tuple(f"gsrl[{n}]" for n in names)
+    return labels, tuple(f"gsrl[{n}]:gsrl.variant={n}" for n in names)
+
+
+_GROUP_LABELS, _GROUP_SETS = _variants(_GROUPS)
+_DISCRETE_LABELS, _DISCRETE_SETS = _variants(_DISCRETE)
+_RELATED_LABELS, _RELATED_SETS = _variants(_RELATED)
+
+REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
+    ReproducePreset(
+        name="fig6a", what="Fig. 6(a): Maze (PointMaze-U), GSRL vs the baselines",
+        envs=("PointMaze-U",), algos=("gsrl", "her", "cher", "goalgan", "map"), sets=_EVAL,
+        steps=30_000, seeds=3,
+        budget="5 algos x 3 seeds x 30k steps: ~25 min for gsrl + her alone, ~45 min for all "
+               "five (2 workers)"),
+    ReproducePreset(
+        name="fig6e", what="Fig. 6(e): maze sizes SMALL / MEDIUM / LARGE, GSRL vs HER",
+        envs=("PointMaze-S", "PointMaze-M", "PointMaze-L"), algos=("gsrl", "her"),
+        sets=_EVAL, steps=30_000, seeds=2, full_steps=200_000,
+        budget="3 envs x 2 algos x 2 seeds x 30k steps: ~35 min (2 workers)"),
+    ReproducePreset(
+        name="fig6g", what="Fig. 6(g): group division NOGroup, UNCERT2/3/4, NEIGH3",
+        envs=("PointMaze-U",), algos=_GROUP_LABELS, algo_sets=_GROUP_SETS, sets=_EVAL,
+        steps=25_000, seeds=3, focus="asymptote",
+        budget="5 variants x 3 seeds x 25k steps: ~40 min (2 workers)"),
+    ReproducePreset(
+        name="table1", what="Table 1: asymptotic success of the group divisions (the fig6g "
+                            "runs; the asymptote column)",
+        envs=("PointMaze-U",), algos=_GROUP_LABELS, algo_sets=_GROUP_SETS, sets=_EVAL,
+        steps=25_000, seeds=3, out="fig6g", focus="asymptote",
+        budget="the fig6g sweep (shared directory: runs done once serve both)"),
+    ReproducePreset(
+        name="fig6h", what="Fig. 6(h): discretisation K = 10, 20, 30",
+        envs=("PointMaze-U",), algos=_DISCRETE_LABELS, algo_sets=_DISCRETE_SETS, sets=_EVAL,
+        steps=30_000, seeds=3,
+        budget="3 variants x 3 seeds x 30k steps: ~25 min (2 workers)"),
+    ReproducePreset(
+        name="related", what="Related experience (Eq. 7): ALL (uniform replay) vs RELATED",
+        envs=("PointMaze-U",), algos=_RELATED_LABELS, algo_sets=_RELATED_SETS, sets=_EVAL,
+        steps=30_000, seeds=3,
+        budget="2 variants x 3 seeds x 30k steps: ~15 min (2 workers)"),
+    ReproducePreset(
+        name="f5", what="App. F.5: exploration, graph nodes and edges at episodes 10/50/100, "
+                        "GSRL vs HER (its passive graph)",
+        envs=("PointMaze-U",), algos=("gsrl", "her"),
+        sets=("eval_freq=5000", "map_episodes=10,50,100"), steps=20_000, seeds=3,
+        full_steps=20_000, focus="exploration",
+        budget="2 algos x 3 seeds x 100 episodes (20k steps): ~10 min (2 workers)",
+        notes=("100 training episodes of 200 steps are 20k env steps; the snapshot of "
+               "episode 100 is taken at the run's last step",)),
+)}
+"""Every ``gsrl reproduce`` preset by name."""

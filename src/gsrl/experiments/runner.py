@@ -1,0 +1,149 @@
+"""The worker side of a sweep: run one validated configuration into its run directory.
+
+:func:`run_job` never raises for a failing run: it writes ``error.txt`` (first line: the one-line
+error; then the traceback) and returns a ``failed`` :class:`RunOutcome`, so one bad run never
+stops the others. Everything the run prints (evaluation lines, warnings) goes to
+``RUN_DIR/train.log``.
+
+This module imports no torch or SB3 at import time, so a spawned worker can pin its threads
+(:func:`init_worker`) before torch starts its thread pools.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import tarfile
+import tempfile
+import time
+import traceback
+from contextlib import redirect_stderr, redirect_stdout
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from gsrl.config import ConfigError, TrainConfig, apply_overrides
+
+
+@dataclass(frozen=True)
+class RunJob:
+    """One run to execute: its name, directory and fully resolved configuration.
+
+    :param name: ``{env}__{algo}__{seed}``
+    :param run_dir: absolute run directory
+    :param config: ``TrainConfig.to_dict()`` of the validated configuration
+    """
+
+    name: str
+    run_dir: str
+    config: dict[str, Any]
+
+
+@dataclass
+class RunOutcome:
+    """What a worker reports back: ``finished`` or ``failed``, with the run's summary or its
+    one-line error."""
+
+    name: str
+    status: str
+    seconds: float
+    summary: dict[str, Any] = field(default_factory=dict)
+    error: str = ""
+
+
+def config_from_dict(data: dict[str, Any]) -> TrainConfig:
+    """Rebuild a validated :class:`TrainConfig` from its ``to_dict()`` (no variant re-applied:
+    the dict already holds every resolved key)."""
+    config: TrainConfig = apply_overrides(TrainConfig(), data)
+    return config.validate()
+
+
+def one_line_error(exc: BaseException) -> str:
+    """``ConfigError`` messages as they are; other errors as ``Type: message`` (first line)."""
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    if isinstance(exc, ConfigError):
+        return text
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def write_error(run_dir: str | Path, message: str, details: str = "") -> Path:
+    """Record a failed run: ``run_dir/error.txt`` with the one-line ``message`` first."""
+    path = Path(run_dir)
+    path.mkdir(parents=True, exist_ok=True)
+    out = path / "error.txt"
+    out.write_text(message.strip() + "\n" + (f"\n{details.rstrip()}\n" if details else ""))
+    return out
+
+
+def init_worker(threads: int = 1) -> None:
+    """Pin a worker process's CPU threads before torch is used (one per run by default), so
+    parallel runs do not oversubscribe the cores."""
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ[var] = str(threads)
+    import torch
+
+    torch.set_num_threads(threads)
+    try:
+        torch.set_num_interop_threads(threads)
+    except RuntimeError:  # already set in this process
+        pass
+
+
+def run_job(job: RunJob) -> RunOutcome:
+    """Train ``job`` into ``job.run_dir`` (stdout and stderr to ``train.log``); never raises
+    for a failing run.
+
+    :param job: the run
+    :return: its outcome
+    """
+    path = Path(job.run_dir)
+    path.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    with open(path / "train.log", "a", buffering=1) as log:
+        try:
+            with redirect_stdout(log), redirect_stderr(log):
+                from gsrl.train import train
+
+                config = config_from_dict(job.config)
+                print(f"gsrl: run {job.name}: {config.algo} on {config.env}, {config.steps} "
+                      f"steps, seed {config.seed}", flush=True)
+                result = train(config, path, overwrite=True, echo=True)
+            return RunOutcome(job.name, "finished", time.perf_counter() - start,
+                              summary=result.summary)
+        except Exception as exc:
+            message = one_line_error(exc)
+            details = traceback.format_exc()
+            log.write(f"gsrl: run failed: {message}\n{details}")
+            write_error(path, message, details)
+            return RunOutcome(job.name, "failed", time.perf_counter() - start, error=message)
+
+
+def pack_dir(path: Path) -> bytes:
+    """A directory's files as ``tar.gz`` bytes (paths relative to it)."""
+    buffer = io.BytesIO()
+    with tarfile.open(fileobj=buffer, mode="w:gz") as tar:
+        for item in sorted(path.rglob("*")):
+            if item.is_file():
+                tar.add(item, arcname=str(item.relative_to(path)))
+    return buffer.getvalue()
+
+
+def unpack_dir(payload: bytes, path: Path) -> None:
+    """Extract :func:`pack_dir` bytes into ``path`` (created; only plain files and dirs)."""
+    path.mkdir(parents=True, exist_ok=True)
+    with tarfile.open(fileobj=io.BytesIO(payload), mode="r:gz") as tar:
+        if hasattr(tarfile, "data_filter"):
+            tar.extractall(path, filter="data")
+        else:  # pragma: no cover - Python < 3.10.12 / 3.11.4
+            tar.extractall(path)  # our own archive: relative paths only
+
+
+def run_job_packed(job: RunJob) -> tuple[RunOutcome, bytes]:
+    """:func:`run_job` in a private temporary directory, returning the run directory's files
+    as bytes. Used by the Ray backend so a run on another node (no shared filesystem) still
+    lands in the driver's sweep directory."""
+    init_worker(int(job.config.get("threads", 1)))
+    with tempfile.TemporaryDirectory(prefix="gsrl-run-") as tmp:
+        local = Path(tmp) / job.name
+        outcome = run_job(replace(job, run_dir=str(local)))
+        return outcome, pack_dir(local)

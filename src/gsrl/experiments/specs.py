@@ -1,0 +1,150 @@
+"""What a sweep runs: algorithm labels, per-label overrides, and one :class:`RunSpec` per
+(env, algo label, seed).
+
+**Algorithm labels.** An entry of ``--algos`` is a label ``NAME`` or ``NAME[TAG]``: ``NAME`` is
+the method (the config's ``algo``), ``TAG`` only names a variant so its runs get their own
+directories, rows and curves, e.g. ``gsrl[NEIGH3]``. What a variant changes comes from
+``--set-algo LABEL:key=value`` (or, for every label of a method, ``--set-algo NAME:key=value``)::
+
+    --algos gsrl,gsrl[NEIGH3] --set-algo gsrl[NEIGH3]:gsrl.variant=NEIGH3
+
+Overrides of one run apply in this order (later wins): ``threads=1`` (the sweep's default:
+one torch thread per worker), the global ``--set`` items, ``--set-algo NAME:...``,
+``--set-algo NAME[TAG]:...``; ``progress_bar=false`` always comes last.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from gsrl.config import ConfigError
+
+_LABEL = re.compile(r"^(?P<name>[A-Za-z0-9_-]+)(?:\[(?P<tag>[A-Za-z0-9_.=+-]+)\])?$")
+
+SWEEP_DEFAULT_SETS = ("threads=1",)
+"""Applied before the user's overrides: one torch thread per run (runs share the cores)."""
+
+SWEEP_FINAL_SETS = ("progress_bar=false",)
+"""Applied after the user's overrides: workers write logs, not progress bars."""
+
+
+def split_list(text: str) -> list[str]:
+    """Split a comma-separated option value, ignoring commas inside ``[...]`` and blanks.
+
+    >>> split_list("gsrl, her,gsrl[NEIGH3]")
+    ['gsrl', 'her', 'gsrl[NEIGH3]']
+    """
+    items, depth, current = [], 0, ""
+    for ch in text:
+        depth += (ch == "[") - (ch == "]")
+        if ch == "," and depth == 0:
+            items.append(current)
+            current = ""
+        else:
+            current += ch
+    items.append(current)
+    return [item.strip() for item in items if item.strip()]
+
+
+def base_algo(label: str) -> str:
+    """The method of an algorithm label: ``"gsrl[NEIGH3]"`` -> ``"gsrl"``.
+
+    :raises ConfigError: not ``NAME`` or ``NAME[TAG]`` (letters, digits, ``_-``; the tag may
+        also hold ``.=+``)
+    """
+    match = _LABEL.match(label)
+    if match is None:
+        raise ConfigError(f"algorithm label {label!r} is not NAME or NAME[TAG] (e.g. gsrl, "
+                          "gsrl[NEIGH3]; letters, digits, _ and -)")
+    return match.group("name")
+
+
+def parse_algo_sets(items: Sequence[str], labels: Sequence[str]) -> dict[str, list[str]]:
+    """``["gsrl[NEIGH3]:gsrl.variant=NEIGH3", "her:gamma=0.95"]`` -> ``{label or name: [k=v]}``.
+
+    :param items: ``--set-algo`` values, ``ALGO:key=value``
+    :param labels: the sweep's algorithm labels; ``ALGO`` must be one of them or the method of
+        one of them
+    :raises ConfigError: an item without ``:`` or ``=``, or an ``ALGO`` the sweep does not run
+    """
+    known = set(labels) | {base_algo(label) for label in labels}
+    out: dict[str, list[str]] = {}
+    for item in items:
+        algo, sep, assignment = item.partition(":")
+        algo = algo.strip()
+        if not sep or not algo or "=" not in assignment:
+            raise ConfigError(f"--set-algo {item!r}: expected ALGO:key=value "
+                              "(e.g. gsrl[NEIGH3]:gsrl.variant=NEIGH3)")
+        if algo not in known:
+            raise ConfigError(f"--set-algo {item!r}: {algo!r} is not in --algos "
+                              f"({', '.join(labels)})")
+        out.setdefault(algo, []).append(assignment.strip())
+    return out
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep, before validation.
+
+    :param env: environment id
+    :param algo: algorithm label (``NAME`` or ``NAME[TAG]``)
+    :param seed: random seed
+    :param steps: env steps (``None``: the config's default)
+    :param sets: every ``key=value`` override of this run, in the order they apply
+    :param config_file: optional YAML file applied before the overrides
+    """
+
+    env: str
+    algo: str
+    seed: int
+    steps: int | None
+    sets: tuple[str, ...] = field(default_factory=tuple)
+    config_file: str | None = None
+
+    @property
+    def name(self) -> str:
+        """The run directory name ``{env}__{algo}__{seed}``."""
+        return f"{self.env}__{self.algo}__{self.seed}"
+
+    @property
+    def method(self) -> str:
+        """The config's ``algo``: the label without its ``[TAG]``."""
+        return base_algo(self.algo)
+
+
+def plan_runs(envs: Sequence[str], algos: Sequence[str], seeds: Sequence[int],
+              steps: int | None = None, sets: Sequence[str] = (),
+              algo_sets: dict[str, list[str]] | None = None,
+              config_file: str | None = None) -> list[RunSpec]:
+    """Every (env, algo label, seed) of a sweep, env-major, then algo, then seed.
+
+    :param envs: environment ids
+    :param algos: algorithm labels
+    :param seeds: seeds
+    :param steps: env steps per run
+    :param sets: global ``key=value`` overrides
+    :param algo_sets: per-method or per-label overrides (:func:`parse_algo_sets`)
+    :param config_file: optional YAML file
+    :raises ConfigError: a bad label or a duplicate env/label
+    """
+    for what, values in (("--envs", envs), ("--algos", algos)):
+        if not values:
+            raise ConfigError(f"{what}: give at least one")
+        dup = sorted({v for v in values if list(values).count(v) > 1})
+        if dup:
+            raise ConfigError(f"{what}: {', '.join(dup)} given twice")
+    if not seeds:
+        raise ConfigError("--seeds: need at least one seed")
+    per_algo = algo_sets or {}
+    specs = []
+    for env in envs:
+        for label in algos:
+            method = base_algo(label)
+            run_sets = (*SWEEP_DEFAULT_SETS, *sets, *per_algo.get(method, []),
+                        *(per_algo.get(label, []) if label != method else []),
+                        *SWEEP_FINAL_SETS)
+            for seed in seeds:
+                specs.append(RunSpec(env, label, int(seed), steps, tuple(run_sets), config_file))
+    return specs

@@ -1,0 +1,288 @@
+"""``gsrl compare``: algorithms x seeds x envs, resumable, in parallel, with tables and plots.
+
+Sweep directory::
+
+    DIR/
+      sweep.json                    the plan (envs, algos, seeds, steps, overrides, command)
+      runs/{env}__{algo}__{seed}/   one run directory each (see :mod:`gsrl.train`), plus
+          spec.json                 the run's resolved configuration, as planned
+          train.log                 everything the run printed
+          error.txt                 failed runs only: the one-line error, then the traceback
+      summary.csv, summary.md       per (env, algo): see :mod:`gsrl.summary`
+      runs.csv, exploration.csv     per run; graph size at episodes 10/50/100
+      plots/                        learning_curves.png, exploration.png, maps/*.png
+
+**Resume rule.** Re-running the same command skips every run whose ``summary.json`` exists
+(finished) and re-runs the others: a failed run (``error.txt``) or an unfinished one (a
+directory without either, e.g. after Ctrl-C) is deleted and started afresh (runs have no
+mid-run checkpoints). A finished run whose recorded configuration differs from the planned
+one stops the sweep before anything runs (use another ``--out`` or delete that run).
+
+**Failures.** A run whose configuration does not validate (an unknown algorithm, a bad
+``--set`` value, an unknown env) is recorded as failed with its one-line error without being
+started; a run that raises while training is recorded the same way by its worker. Neither
+stops the other runs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import time
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from gsrl.config import ConfigError, build_config, load_yaml, parse_set_options
+from gsrl.experiments.backends import BACKENDS, run_local, run_ray
+from gsrl.experiments.runner import RunJob, RunOutcome, write_error
+from gsrl.experiments.specs import RunSpec, parse_algo_sets, plan_runs
+from gsrl.summary import RUNS_SUBDIR, run_status, write_sweep_summary
+
+IGNORED_FOR_RESUME = frozenset({"threads", "progress_bar"})
+"""Config keys that do not change a run's results, so they may differ on resume."""
+
+
+@dataclass
+class SweepResult:
+    """What :func:`compare` did."""
+
+    out: Path
+    total: int
+    skipped: list[str] = field(default_factory=list)
+    """runs finished before this call (kept)"""
+    finished: list[str] = field(default_factory=list)
+    """runs finished by this call"""
+    failed: dict[str, str] = field(default_factory=dict)
+    """run name -> one-line error"""
+    summary_md: Path | None = None
+    plots: list[Path] = field(default_factory=list)
+
+
+def resolve_config(spec: RunSpec) -> dict[str, Any]:
+    """The validated configuration of ``spec`` as a plain dict.
+
+    :raises ConfigError: a bad key or value, an unknown algorithm or env
+    """
+    from gsrl.envs.presets import get_preset
+
+    config = build_config(spec.config_file, list(spec.sets), env=spec.env, algo=spec.method,
+                          steps=spec.steps, seed=spec.seed)
+    try:
+        get_preset(config.env)
+    except KeyError as exc:
+        raise ConfigError(str(exc.args[0]) if exc.args else f"unknown env {config.env!r}") \
+            from None
+    return config.to_dict()
+
+
+def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def config_differences(recorded: dict[str, Any], planned: dict[str, Any]) -> list[str]:
+    """``key: old -> new`` for keys present in both configs whose values differ (keys only one
+    side knows, e.g. added by a newer gsrl, and :data:`IGNORED_FOR_RESUME` are not compared).
+    ``backbone`` ``auto`` matches whatever it resolved to."""
+    a, b = _flatten(recorded), _flatten(planned)
+    diffs = []
+    for key in sorted(set(a) & set(b)):
+        if key in IGNORED_FOR_RESUME or a[key] == b[key]:
+            continue
+        if key == "backbone" and "auto" in (a[key], b[key]):
+            continue
+        diffs.append(f"{key}: {a[key]!r} -> {b[key]!r}")
+    return diffs
+
+
+def _spec_record(spec: RunSpec, config: dict[str, Any] | None, error: str) -> dict[str, Any]:
+    return {"name": spec.name, "env": spec.env, "algo": spec.algo, "method": spec.method,
+            "seed": spec.seed, "steps": spec.steps, "sets": list(spec.sets),
+            "config_file": spec.config_file, "config": config, "error": error or None}
+
+
+def _fmt_steps(value: Any) -> str:
+    return "never" if value is None else f"{float(value) / 1000:.3g}k"
+
+
+def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int],
+            out: str | Path, steps: int | None = None, sets: Sequence[str] = (),
+            algo_sets: Sequence[str] = (), config_file: str | Path | None = None,
+            backend: str = "local", workers: int | None = None, address: str | None = None,
+            title: str = "", console: Console | None = None) -> SweepResult:
+    """Run (or resume) a sweep and write its tables and plots (see the module docstring).
+
+    :param envs: environment ids
+    :param algos: algorithm labels (``gsrl``, ``her``, ``gsrl[NEIGH3]``, ...)
+    :param seeds: a number N (seeds ``0 .. N-1``) or explicit seeds
+    :param out: the sweep directory
+    :param steps: env steps per run (``None``: the config's default)
+    :param sets: ``key=value`` overrides for every run
+    :param algo_sets: ``ALGO:key=value`` overrides for one algorithm label or method
+    :param config_file: YAML config applied to every run before the overrides
+    :param backend: ``local`` (process pool) or ``ray``
+    :param workers: parallel runs (default: the number of cores); for Ray, the CPUs of a local
+        instance
+    :param address: Ray cluster address (``ray`` backend only)
+    :param title: heading of ``summary.md``
+    :param console: where to print (default: stdout)
+    :raises ConfigError: bad sweep arguments (nothing is run or deleted)
+    """
+    con = console or Console(highlight=False, soft_wrap=True)
+    if backend not in BACKENDS:
+        raise ConfigError(f"--backend {backend!r}: choose one of: {', '.join(BACKENDS)}")
+    if address is not None and backend != "ray":
+        raise ConfigError("--address is for --backend ray")
+    n_workers = workers if workers is not None else (os.cpu_count() or 1)
+    if n_workers < 1:
+        raise ConfigError(f"--workers {n_workers}: need at least 1")
+    seed_list = list(range(seeds)) if isinstance(seeds, int) else [int(s) for s in seeds]
+    if isinstance(seeds, int) and seeds < 1:
+        raise ConfigError(f"--seeds {seeds}: need at least 1")
+    if steps is not None and steps < 1:
+        raise ConfigError(f"--steps {steps}: need at least 1")
+    file = str(config_file) if config_file is not None else None
+    if file is not None:
+        load_yaml(file)  # a missing or malformed file is a sweep error, not a run error
+    parse_set_options(list(sets))  # syntax only; bad keys/values fail the runs
+    per_algo = parse_algo_sets(list(algo_sets), list(algos))
+    specs = plan_runs(envs, algos, seed_list, steps, sets, per_algo, file)
+
+    root = Path(out).resolve()
+    runs_root = root / RUNS_SUBDIR
+    resolved: dict[str, dict[str, Any] | None] = {}
+    errors: dict[str, str] = {}
+    for spec in specs:
+        try:
+            resolved[spec.name] = resolve_config(spec)
+        except ConfigError as exc:
+            resolved[spec.name], errors[spec.name] = None, str(exc)
+
+    # Resume: finished runs are kept, provided they ran what is planned now.
+    result = SweepResult(out=root, total=len(specs))
+    conflicts: list[str] = []
+    for spec in specs:
+        run_dir = runs_root / spec.name
+        if run_status(run_dir) != "finished":
+            continue
+        result.skipped.append(spec.name)
+        record = run_dir / "spec.json"
+        planned = resolved[spec.name]
+        if planned is not None and record.is_file():
+            recorded = json.loads(record.read_text()).get("config") or {}
+            diffs = config_differences(recorded, planned)
+            if diffs:
+                conflicts.append(f"{spec.name} ({'; '.join(diffs[:3])})")
+    if conflicts:
+        raise ConfigError(f"{len(conflicts)} finished run(s) in {str(runs_root)!r} ran a "
+                          f"different configuration, e.g. {conflicts[0]}; use another --out "
+                          "or delete those run directories")
+
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "sweep.json").write_text(json.dumps({
+        "title": title, "envs": list(envs), "algos": list(algos), "seeds": seed_list,
+        "steps": steps, "sets": list(sets), "algo_sets": list(algo_sets), "config_file": file,
+        "backend": backend, "command": " ".join(sys.argv),
+        "started": time.strftime("%Y-%m-%d %H:%M:%S")}, indent=2))
+
+    jobs: list[RunJob] = []
+    for spec in specs:
+        if spec.name in result.skipped:
+            continue
+        run_dir = runs_root / spec.name
+        if run_dir.exists():
+            shutil.rmtree(run_dir)  # failed or unfinished: start afresh
+        run_dir.mkdir(parents=True)
+        error = errors.get(spec.name, "")
+        (run_dir / "spec.json").write_text(json.dumps(
+            _spec_record(spec, resolved[spec.name], error), indent=2))
+        if error:
+            write_error(run_dir, error, "the configuration did not validate; the run was "
+                                        "not started")
+            result.failed[spec.name] = error
+        else:
+            config = resolved[spec.name]
+            assert config is not None
+            jobs.append(RunJob(spec.name, str(run_dir), config))
+
+    con.print(f"gsrl compare: {len(specs)} runs ({len(envs)} env(s) x {len(algos)} algo(s) x "
+              f"{len(seed_list)} seed(s)) -> {root}")
+    if result.skipped:
+        con.print(f"  {len(result.skipped)} finished already: kept")
+    by_label: Counter[tuple[str, str]] = Counter(
+        (s.algo, errors[s.name]) for s in specs if s.name in errors)
+    for (label, error), count in by_label.items():
+        con.print(f"  [bold red]{label}[/]: {count} run(s) recorded as failed, not started: "
+                  f"{error}")
+    where = (f"Ray ({address})" if address else f"local Ray, {n_workers} CPUs") \
+        if backend == "ray" else f"{min(n_workers, max(len(jobs), 1))} local worker(s)"
+    con.print(f"  {len(jobs)} to run on {where}; logs in {runs_root}/<run>/train.log")
+
+    started = time.perf_counter()
+    with Progress(TextColumn("[progress.description]{task.description}"), BarColumn(),
+                  MofNCompleteColumn(), TextColumn("runs"), TimeElapsedColumn(),
+                  console=con, transient=False) as bar:
+        task = bar.add_task("sweep", total=len(specs),
+                            completed=len(result.skipped) + len(result.failed))
+
+        def on_done(outcome: RunOutcome) -> None:
+            bar.advance(task)
+            if outcome.status == "finished":
+                result.finished.append(outcome.name)
+                s = outcome.summary
+                bar.console.print(
+                    f"  done {outcome.name} in {outcome.seconds:.0f}s: final "
+                    f"{s.get('final_success', float('nan')):.2f}, best "
+                    f"{s.get('best_success', float('nan')):.2f}, steps to 0.5 "
+                    f"{_fmt_steps(s.get('steps_to_0.5'))}")
+            else:
+                result.failed[outcome.name] = outcome.error
+                bar.console.print(f"  [bold red]FAILED[/] {outcome.name}: {outcome.error}")
+
+        if backend == "ray":
+            run_ray(jobs, n_workers, on_done, address=address)
+        else:
+            run_local(jobs, n_workers, on_done)
+    con.print(f"gsrl compare: {len(result.finished)} run(s) finished in "
+              f"{time.perf_counter() - started:.0f}s, {len(result.failed)} failed, "
+              f"{len(result.skipped)} kept")
+    result.summary_md, result.plots = write_outputs(root, title, con)
+    return result
+
+
+def write_outputs(root: Path, title: str = "", console: Console | None = None
+                  ) -> tuple[Path | None, list[Path]]:
+    """``summary.csv``/``summary.md`` and the plots of a sweep directory; a failure here is
+    reported, never lost runs.
+
+    :return: the summary.md path and the PNGs (``None`` / partial if something failed)
+    """
+    from gsrl.plotting import plot_sweep
+
+    con = console or Console(highlight=False, soft_wrap=True)
+    md: Path | None = None
+    plots: list[Path] = []
+    try:
+        _, md = write_sweep_summary(root, title=title)
+        con.print(f"  summary: {root / 'summary.csv'}, {md}")
+    except Exception as exc:  # pragma: no cover - reported, the runs are safe
+        con.print(f"  [bold red]could not write the summary[/]: {type(exc).__name__}: {exc}")
+    try:
+        plots = plot_sweep(root)
+        con.print(f"  plots: {', '.join(str(p.relative_to(root)) for p in plots)}")
+    except Exception as exc:  # pragma: no cover - reported, the runs are safe
+        con.print(f"  [bold red]could not draw the plots[/]: {type(exc).__name__}: {exc}")
+    return md, plots

@@ -1,0 +1,274 @@
+"""Sweep orchestration without training: the backend is replaced by one that writes synthetic
+finished runs, so resume, failure recording, labels and overrides are checked in milliseconds.
+(The real backends run in ``test_experiments_real.py``.)"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import pytest
+from rich.console import Console
+from typer.testing import CliRunner
+
+from gsrl.cli import app
+from gsrl.config import ConfigError
+from gsrl.experiments import sweep as sweep_module
+from gsrl.experiments.runner import RunJob, RunOutcome, run_job
+from gsrl.experiments.specs import base_algo, parse_algo_sets, plan_runs, split_list
+from gsrl.experiments.sweep import compare, resolve_config
+from test_experiments_summary import fake_run
+
+QUIET = Console(file=open(os.devnull, "w"))
+
+
+class FakeBackend:
+    """Stands in for ``run_local``: records the jobs and writes a finished synthetic run."""
+
+    def __init__(self) -> None:
+        self.jobs: list[RunJob] = []
+
+    def __call__(self, jobs: Sequence[RunJob], workers: int,
+                 on_done: Callable[[RunOutcome], None], threads: int = 1) -> None:
+        for job in jobs:
+            self.jobs.append(job)
+            run = Path(job.run_dir)
+            env, algo, seed = job.config["env"], run.name.split("__")[1], job.config["seed"]
+            fake_run(run.parent.parent, env, algo, seed, [0.2, 0.6, 1.0])
+            on_done(RunOutcome(job.name, "finished", 0.1,
+                               summary=json.loads((run / "summary.json").read_text())))
+
+    @property
+    def names(self) -> set[str]:
+        return {j.name for j in self.jobs}
+
+
+@pytest.fixture
+def backend(monkeypatch: pytest.MonkeyPatch) -> FakeBackend:
+    fake = FakeBackend()
+    monkeypatch.setattr(sweep_module, "run_local", fake)
+    monkeypatch.setattr("gsrl.plotting.plot_sweep", lambda root: [])  # plots tested elsewhere
+    return fake
+
+
+def _compare(out: Path, algos: Sequence[str] = ("gsrl", "her"), **kw: object):
+    args: dict[str, object] = {"envs": ["PointMaze-U"], "algos": list(algos), "seeds": 2,
+                               "out": out, "steps": 3000, "console": QUIET}
+    args.update(kw)
+    return compare(**args)  # type: ignore[arg-type]
+
+
+def test_a_half_finished_sweep_reruns_only_what_is_missing(tmp_path: Path,
+                                                           backend: FakeBackend) -> None:
+    out = tmp_path / "sweep"
+    first = _compare(out)
+    assert backend.names == {"PointMaze-U__gsrl__0", "PointMaze-U__gsrl__1",
+                             "PointMaze-U__her__0", "PointMaze-U__her__1"}
+    assert sorted(first.finished) == sorted(backend.names) and not first.failed
+    runs = out / "runs"
+    # now: gsrl 0 finished (kept), gsrl 1 failed, her 0 interrupted mid-run, her 1 missing
+    kept = (runs / "PointMaze-U__gsrl__0" / "summary.json").read_text()
+    (runs / "PointMaze-U__gsrl__1" / "summary.json").unlink()
+    (runs / "PointMaze-U__gsrl__1" / "error.txt").write_text("RuntimeError: boom\n")
+    (runs / "PointMaze-U__her__0" / "summary.json").unlink()
+    (runs / "PointMaze-U__her__0" / "stale.txt").write_text("partial")
+    for f in (runs / "PointMaze-U__her__1").iterdir():
+        f.unlink()
+    (runs / "PointMaze-U__her__1").rmdir()
+    backend.jobs.clear()
+    second = _compare(out)
+    assert backend.names == {"PointMaze-U__gsrl__1", "PointMaze-U__her__0",
+                             "PointMaze-U__her__1"}
+    assert second.skipped == ["PointMaze-U__gsrl__0"]
+    assert (runs / "PointMaze-U__gsrl__0" / "summary.json").read_text() == kept
+    assert not (runs / "PointMaze-U__her__0" / "stale.txt").exists()  # partial dir deleted
+    assert not (runs / "PointMaze-U__gsrl__1" / "error.txt").exists()
+    backend.jobs.clear()
+    third = _compare(out)
+    assert backend.jobs == [] and len(third.skipped) == 4
+    assert (out / "summary.md").is_file() and (out / "summary.csv").is_file()
+
+
+def test_unknown_algo_and_bad_set_are_recorded_and_the_rest_runs(tmp_path: Path,
+                                                                 backend: FakeBackend) -> None:
+    out = tmp_path / "sweep"
+    result = _compare(out, algos=("her", "nosuch", "gsrl"),
+                      algo_sets=["gsrl:gamma=abc"])
+    assert backend.names == {"PointMaze-U__her__0", "PointMaze-U__her__1"}
+    assert set(result.failed) == {f"PointMaze-U__{a}__{s}" for a in ("nosuch", "gsrl")
+                                  for s in (0, 1)}
+    error = (out / "runs" / "PointMaze-U__nosuch__0" / "error.txt").read_text()
+    assert error.splitlines()[0].startswith("algo='nosuch' is not allowed; choose one of: ")
+    assert result.failed["PointMaze-U__gsrl__1"] == "gamma='abc' must be a number"
+    md = (out / "summary.md").read_text()
+    assert "`PointMaze-U__nosuch__0`: failed: algo='nosuch' is not allowed" in md
+    assert "| PointMaze-U | `her` | 2/2 |" in md
+    # fixing the override re-runs only the failed runs
+    backend.jobs.clear()
+    again = _compare(out, algos=("her", "gsrl"))
+    assert backend.names == {"PointMaze-U__gsrl__0", "PointMaze-U__gsrl__1"}
+    assert not again.failed
+
+
+def test_a_finished_run_with_another_configuration_stops_the_sweep(
+        tmp_path: Path, backend: FakeBackend) -> None:
+    out = tmp_path / "sweep"
+    _compare(out, algos=("her",))
+    before = sorted(p.name for p in (out / "runs").iterdir())
+    with pytest.raises(ConfigError, match=r"different configuration.*steps: 3000 -> 5000"):
+        _compare(out, algos=("her",), steps=5000)
+    assert sorted(p.name for p in (out / "runs").iterdir()) == before
+    # a thread count does not change results: no conflict
+    backend.jobs.clear()
+    _compare(out, algos=("her",), sets=["threads=2"])
+    assert backend.jobs == []
+
+
+def test_variant_labels_get_their_overrides(tmp_path: Path, backend: FakeBackend) -> None:
+    out = tmp_path / "sweep"
+    _compare(out, algos=("gsrl", "gsrl[NEIGH3]"), seeds=1,
+             algo_sets=["gsrl[NEIGH3]:gsrl.variant=NEIGH3", "gsrl:gamma=0.9"],
+             sets=["batch_size=64"])
+    configs = {j.name: j.config for j in backend.jobs}
+    plain, neigh = configs["PointMaze-U__gsrl__0"], configs["PointMaze-U__gsrl[NEIGH3]__0"]
+    assert plain["algo"] == neigh["algo"] == "gsrl"
+    assert plain["gsrl"]["group_mode"] == "uncertain"
+    assert (neigh["gsrl"]["group_mode"], neigh["gsrl"]["n_groups"]) == ("neighbour", 3)
+    assert plain["gamma"] == neigh["gamma"] == 0.9  # the method's override reaches its variants
+    assert plain["batch_size"] == neigh["batch_size"] == 64
+    assert plain["threads"] == 1 and plain["progress_bar"] is False  # sweep defaults
+    spec = json.loads((out / "runs" / "PointMaze-U__gsrl[NEIGH3]__0" / "spec.json").read_text())
+    assert spec["algo"] == "gsrl[NEIGH3]" and spec["method"] == "gsrl"
+    assert "| PointMaze-U | `gsrl[NEIGH3]` | 1/1 |" in (out / "summary.md").read_text()
+
+
+def test_labels_and_override_parsing() -> None:
+    assert split_list("gsrl,her, gsrl[NEIGH3] ,") == ["gsrl", "her", "gsrl[NEIGH3]"]
+    assert base_algo("gsrl[UNCERT2]") == "gsrl" and base_algo("her") == "her"
+    for bad in ("gsrl[]", "gsrl[a b]", "gs rl", "gsrl[x]y", ""):
+        with pytest.raises(ConfigError, match="is not NAME or NAME"):
+            base_algo(bad)
+    assert parse_algo_sets(["gsrl[X]:a=1", "gsrl:b=2", "gsrl[X]:c=3"], ["gsrl[X]"]) == {
+        "gsrl[X]": ["a=1", "c=3"], "gsrl": ["b=2"]}
+    with pytest.raises(ConfigError, match="expected ALGO:key=value"):
+        parse_algo_sets(["gsrl=1"], ["gsrl"])
+    with pytest.raises(ConfigError, match="'her' is not in --algos"):
+        parse_algo_sets(["her:gamma=0.9"], ["gsrl"])
+    specs = plan_runs(["E1", "E2"], ["a", "b[x]"], [0, 1], 100, ["k=1"], {"b[x]": ["j=2"]})
+    assert [s.name for s in specs][:4] == ["E1__a__0", "E1__a__1", "E1__b[x]__0", "E1__b[x]__1"]
+    assert specs[2].sets == ("threads=1", "k=1", "j=2", "progress_bar=false")
+    with pytest.raises(ConfigError, match="given twice"):
+        plan_runs(["E1"], ["a", "a"], [0])
+
+
+def test_resolve_config_reports_unknown_envs_in_one_line() -> None:
+    spec = plan_runs(["NoSuchEnv"], ["her"], [0])[0]
+    with pytest.raises(ConfigError, match="no gsrl preset for env id 'NoSuchEnv'"):
+        resolve_config(spec)
+
+
+def test_run_job_records_a_failing_run_instead_of_raising(tmp_path: Path) -> None:
+    job = RunJob("x", str(tmp_path / "x"), {"env": "PointMaze-U", "algo": "her",
+                                              "steps": -5})
+    outcome = run_job(job)
+    assert outcome.status == "failed"
+    assert outcome.error == "steps=-5 is out of range; allowed: >= 1"
+    lines = (tmp_path / "x" / "error.txt").read_text().splitlines()
+    assert lines[0] == outcome.error and any("Traceback" in line for line in lines)
+    assert "run failed" in (tmp_path / "x" / "train.log").read_text()
+
+
+GSRL = [sys.executable, "-m", "gsrl.cli"]
+CLI = CliRunner()
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["compare", "--envs", "PointMaze-U", "--algos", "her", "--backend", "slurm"],
+     "--backend 'slurm'"),
+    (["compare", "--envs", "PointMaze-U", "--algos", "her", "--set-algo", "gsrl:gamma=1"],
+     "'gsrl' is not in --algos"),
+    (["compare", "--envs", "PointMaze-U", "--algos", "her", "--set", "gamma"],
+     "expected key=value"),
+    (["compare", "--envs", "PointMaze-U", "--algos", "her", "--config", "/nonexistent.yaml"],
+     "does not exist"),
+    (["compare", "--envs", "PointMaze-U", "--algos", "her[", "--seeds", "1"],
+     "is not NAME or NAME[TAG]"),
+    (["compare", "--envs", "PointMaze-U", "--algos", "her", "--workers", "0"], "--workers 0"),
+    (["compare", "--envs", "PointMaze-U", "--algos", "her", "--address", "auto"],
+     "--address is for --backend ray"),
+    (["reproduce", "fig99"], "unknown experiment 'fig99'"),
+    (["plot", "/nonexistent"], "is not a sweep directory"),
+    (["map", "/nonexistent"], "has no maps/ directory"),
+    (["map", "/nonexistent", "--episodes", "10,x"], "expected comma-separated integers"),
+])
+def test_cli_errors_are_one_line_exit_2(args: list[str], message: str, tmp_path: Path) -> None:
+    if args[0] == "compare":
+        args = [*args, "--out", str(tmp_path / "out")]
+    result = CLI.invoke(app, args)
+    assert result.exit_code == 2, (result.stdout, result.stderr)
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("gsrl: error: "), result.stderr
+    assert message in lines[0]
+    assert not (tmp_path / "out" / "runs").exists()
+
+
+def test_compare_with_failed_runs_exits_1_after_writing_the_summary(
+        tmp_path: Path, backend: FakeBackend) -> None:
+    out = tmp_path / "out"
+    result = CLI.invoke(app, ["compare", "--envs", "PointMaze-U", "--algos", "her,nosuch",
+                              "--seeds", "1", "--steps", "3000", "--out", str(out)])
+    assert result.exit_code == 1, result.stdout
+    assert "gsrl: 1 of 2 runs failed" in result.stderr
+    assert "nosuch: 1 run(s) recorded as failed, not started: algo='nosuch'" in result.stdout
+    assert backend.names == {"PointMaze-U__her__0"}
+    assert (out / "summary.md").is_file()
+
+
+def test_reproduce_lists_its_presets_through_the_entry_point() -> None:
+    p = subprocess.run([*GSRL, "reproduce", "--list"], capture_output=True, text=True,
+                       timeout=120, env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    assert p.returncode == 0, p.stderr
+    for name in ("fig6a", "fig6e", "fig6g", "table1", "fig6h", "related", "f5"):
+        assert name in p.stdout
+
+
+@pytest.mark.parametrize("name", ["fig6a", "fig6e", "fig6g", "table1", "fig6h", "related",
+                                  "f5"])
+def test_every_reproduce_preset_plans_valid_runs(name: str) -> None:
+    from gsrl.experiments.presets import REPRODUCE
+
+    preset = REPRODUCE[name]
+    per_algo = parse_algo_sets(list(preset.algo_sets), list(preset.algos))
+    for full in (False, True):
+        sets = [*preset.sets, *(preset.full_sets if full else ())]
+        steps = preset.full_steps if full else preset.steps
+        for spec in plan_runs(preset.envs, preset.algos, [0], steps, sets, per_algo):
+            config = resolve_config(spec)
+            assert config["steps"] == steps and config["algo"] == spec.method
+            if "[" in spec.algo:  # a variant label names its gsrl.variant
+                assert config["gsrl"]["variant"] == spec.algo.split("[")[1].rstrip("]")
+
+
+def test_reproduce_leaves_out_missing_algorithms_and_runs_the_rest(
+        tmp_path: Path, backend: FakeBackend, monkeypatch: pytest.MonkeyPatch) -> None:
+    from gsrl.experiments import paper as reproduce_module
+
+    real = reproduce_module.algo_unavailable
+    monkeypatch.setattr(reproduce_module, "algo_unavailable",
+                        lambda m, e: "algo='map' is not allowed" if m == "map" else real(m, e))
+    lines: list[str] = []
+    console = Console(file=open(os.devnull, "w"), width=200)
+    monkeypatch.setattr(console, "print", lambda *a, **k: lines.append(" ".join(map(str, a))))
+    result = reproduce_module.reproduce("fig6a", out=tmp_path / "fig6a", seeds=1, steps=3000,
+                                        console=console)
+    assert {base_algo(n.split("__")[1]) for n in backend.names} == {"gsrl", "her", "cher",
+                                                                     "goalgan"}
+    assert not result.failed
+    assert any("left out" in line and "map" in line for line in lines), lines
+    with pytest.raises(ConfigError, match="none of its algorithms"):
+        monkeypatch.setattr(reproduce_module, "algo_unavailable", lambda m, e: "no")
+        reproduce_module.reproduce("f5", out=tmp_path / "f5", console=console)

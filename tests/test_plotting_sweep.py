@@ -1,0 +1,102 @@
+"""Sweep pictures from synthetic logs: learning curves (Fig. 6), exploration curves (App. F.5),
+the map rows of a sweep, ``gsrl plot``; and that plotting imports no agent or SB3 code."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib.image as mpimg
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from gsrl.cli import app
+from gsrl.plotting import (
+    mean_std_on_grid,
+    plot_exploration,
+    plot_learning_curves,
+    plot_sweep,
+)
+from test_experiments_summary import fake_run
+from test_map_snapshot import synthetic_snapshot
+
+
+def assert_real_picture(path: Path, min_colours: int = 20) -> None:
+    """The PNG exists and is not blank: sizeable, many distinct colours, not one flat tone."""
+    assert path.is_file() and path.stat().st_size > 10_000, path
+    image = mpimg.imread(path)
+    assert image.shape[0] > 200 and image.shape[1] > 300
+    rgb = image[..., :3].reshape(-1, 3)
+    assert len(np.unique((rgb * 255).astype(np.uint8), axis=0)) >= min_colours
+    assert rgb.std() > 0.05
+
+
+@pytest.fixture
+def sweep(tmp_path: Path) -> Path:
+    root = tmp_path / "sweep"
+    rng = np.random.default_rng(0)
+    for env in ("PointMaze-U", "PointMaze-S"):
+        for algo, speed in (("gsrl", 0.3), ("her", 0.15), ("gsrl[NEIGH3]", 0.25)):
+            for seed in range(3):
+                x = np.arange(1, 11)
+                rates = np.clip(speed * x + rng.normal(0, 0.1, x.size), 0, 1)
+                fake_run(root, env, algo, seed, list(rates), eval_every=2000,
+                         nodes_per_episode=1.0 + speed + 0.1 * seed)
+    (root / "sweep.json").write_text(json.dumps({
+        "envs": ["PointMaze-U", "PointMaze-S"], "algos": ["gsrl", "gsrl[NEIGH3]", "her"]}))
+    snap_dir = root / "runs" / "PointMaze-U__gsrl__0" / "maps"
+    snap_dir.mkdir()
+    for n in (10, 50):
+        np.savez(snap_dir / f"episode_{n:05d}.npz", **synthetic_snapshot(n, with_groups=True))
+    return root
+
+
+def test_mean_std_on_grid_by_hand() -> None:
+    grid, mean, std, count = mean_std_on_grid([(np.array([0.0, 2.0]), np.array([0.0, 1.0])),
+                                               (np.array([0.0, 1.0]), np.array([1.0, 1.0]))])
+    assert list(grid) == [0.0, 1.0, 2.0]
+    assert list(mean) == [0.5, 0.75, 1.0]  # at x=2 only the first curve is defined
+    assert list(count) == [2, 2, 1]
+    assert std[0] == pytest.approx(0.5) and std[2] == 0.0
+
+
+def test_sweep_plots_are_real_pictures(sweep: Path) -> None:
+    curves = plot_learning_curves(sweep)
+    assert curves == sweep / "plots" / "learning_curves.png"
+    assert_real_picture(curves)
+    exploration = plot_exploration(sweep, sweep / "x.png")
+    assert_real_picture(exploration)
+    written = plot_sweep(sweep)
+    assert sweep / "plots" / "maps" / "PointMaze-U__gsrl__0.png" in written
+    for path in written:
+        assert_real_picture(path)
+
+
+def test_gsrl_plot_redraws_tables_and_pictures(sweep: Path) -> None:
+    result = CliRunner().invoke(app, ["plot", str(sweep)])
+    assert result.exit_code == 0, result.stdout + result.stderr
+    for name in ("summary.csv", "summary.md", "plots/learning_curves.png",
+                 "plots/exploration.png", "plots/maps/PointMaze-U__gsrl__0.png"):
+        assert (sweep / name).is_file(), name
+    md = (sweep / "summary.md").read_text()
+    assert md.index("`gsrl[NEIGH3]`") < md.index("`her`")  # the planned algo order
+
+
+def test_plots_of_an_empty_sweep_say_so(tmp_path: Path) -> None:
+    (tmp_path / "runs").mkdir()
+    assert plot_learning_curves(tmp_path).is_file()
+    assert plot_exploration(tmp_path).is_file()
+
+
+def test_plotting_imports_no_agent_code(sweep: Path) -> None:
+    code = ("import sys; import gsrl.plotting as p; p.plot_sweep(sys.argv[1]); "
+            "bad = [m for m in ('torch', 'stable_baselines3', 'gsrl.agent', 'gsrl.sb3', "
+            "'gsrl.proposers', 'gsrl.train') if m in sys.modules]; "
+            "assert not bad, bad")
+    p = subprocess.run([sys.executable, "-c", code, str(sweep)], capture_output=True,
+                       text=True, timeout=120, env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    assert p.returncode == 0, p.stderr
