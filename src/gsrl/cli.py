@@ -32,7 +32,7 @@ def _fail(message: str) -> None:
 @app.command()
 def train(
     env: Annotated[str | None, typer.Option(help="environment id (see `gsrl envs`)")] = None,
-    algo: Annotated[str | None, typer.Option(help="method: her")] = None,
+    algo: Annotated[str | None, typer.Option(help="gsrl, her, cher, goalgan, map or mega")] = None,
     steps: Annotated[int | None, typer.Option(help="total env steps")] = None,
     seed: Annotated[int | None, typer.Option(help="random seed")] = None,
     out: Annotated[Path, typer.Option(help="parent directory of run directories")] = Path("runs"),

@@ -29,6 +29,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
 from matplotlib.patches import Rectangle
+from mpl_toolkits.axes_grid1 import make_axes_locatable
 
 from gsrl.summary import (
     ASYMPTOTE_EVALS,
@@ -329,8 +330,10 @@ def draw_map(ax: Axes, snap: dict[str, np.ndarray], title: str | None = None,
     size_a = max(int(snap["action_size"]), 1)
     points = ax.scatter(xy[:, 0], xy[:, 1], c=snap["certainty"], cmap="viridis", vmin=0,
                         vmax=size_a, s=22, zorder=3, edgecolors="none")
-    if colourbar:
-        bar = ax.figure.colorbar(points, ax=ax, fraction=0.046, pad=0.02)
+    if colourbar:  # a colour-bar axis as tall as the (equal-aspect) map
+        ax.set_aspect("equal")
+        cax = make_axes_locatable(ax).append_axes("right", size="4%", pad=0.08)
+        bar = ax.figure.colorbar(points, cax=cax)
         bar.set_label(f"certainty (|A| = {size_a})")
 
     s_last = int(snap["s_last"])
@@ -371,8 +374,16 @@ def draw_map(ax: Axes, snap: dict[str, np.ndarray], title: str | None = None,
         title = (f"{env_id} / {snap['proposer']}: after episode {int(snap['episode'])}\n"
                  f"{nodes.size} nodes, {len(edges)} edges, {int(boundary.sum())} boundary")
     ax.set_title(title, fontsize=10)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=7.5,
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3, fontsize=7.5,
               frameon=False)
+
+
+def _map_height(snap: dict[str, np.ndarray], width: float) -> float:
+    """Figure height for a map panel of ``width`` inches: the goal box's aspect plus room for
+    the title and the legend."""
+    low, high = snap["disc_low"], snap["disc_high"]
+    aspect = float((high[1] - low[1]) / (high[0] - low[0])) if low.size >= 2 else 1.0
+    return 0.85 * width * min(max(aspect, 0.4), 2.5) + 1.8
 
 
 def plot_map(npz_path: str | Path, out_png: str | Path | None = None) -> Path:
@@ -384,8 +395,9 @@ def plot_map(npz_path: str | Path, out_png: str | Path | None = None) -> Path:
     """
     src = Path(npz_path)
     out = Path(out_png) if out_png is not None else src.with_suffix(".png")
-    fig, ax = plt.subplots(figsize=(6.4, 6.6), dpi=110)
-    draw_map(ax, load_map(src))
+    snap = load_map(src)
+    fig, ax = plt.subplots(figsize=(6.4, _map_height(snap, 6.4)), dpi=110)
+    draw_map(ax, snap)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, bbox_inches="tight")
@@ -402,9 +414,11 @@ def plot_map_row(npz_paths: Sequence[str | Path], out_png: str | Path, title: st
     :return: the PNG path
     """
     n = max(len(npz_paths), 1)
-    fig, axes = plt.subplots(1, n, figsize=(6.0 * n, 6.6), dpi=100, squeeze=False)
-    for ax, path in zip(axes[0], npz_paths, strict=False):
-        draw_map(ax, load_map(path), colourbar=True)
+    snaps = [load_map(path) for path in npz_paths]
+    height = _map_height(snaps[0], 6.0) if snaps else 6.6
+    fig, axes = plt.subplots(1, n, figsize=(6.0 * n, height), dpi=100, squeeze=False)
+    for ax, snap in zip(axes[0], snaps, strict=False):
+        draw_map(ax, snap, colourbar=True)
     if not npz_paths:
         _no_data(axes[0, 0], "no map snapshots")
     if title:

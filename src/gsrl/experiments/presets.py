@@ -2,7 +2,9 @@
 
 Each preset is a sweep (envs x algorithm labels x seeds) with its own overrides. The default
 budgets are sized so a preset finishes in under an hour on a 2-core machine with 2 local
-workers (times in each preset's ``budget`` line were measured there); ``--full`` uses
+workers: measured there, a run costs 4.5 ms per env step with the machine to itself and about
+7 ms when it is shared (2 workers, one torch thread each, default networks), which gives the
+ranges in each preset's ``budget`` line; ``--full`` uses
 :attr:`ReproducePreset.full_steps`, 10 seeds and 100 evaluation episodes per point (App. F.2:
 "estimated by 10^2 samples"). The paper does not state the x-axis budgets of Fig. 6 in its
 text; the full budgets are ours (100k env steps on the U-maze, more for the larger mazes).
@@ -79,41 +81,41 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         name="fig6a", what="Fig. 6(a): Maze (PointMaze-U), GSRL vs the baselines",
         envs=("PointMaze-U",), algos=("gsrl", "her", "cher", "goalgan", "map"), sets=_EVAL,
         steps=30_000, seeds=3,
-        budget="5 algos x 3 seeds x 30k steps: ~25 min for gsrl + her alone, ~45 min for all "
-               "five (2 workers)"),
+        budget="5 algos x 3 seeds x 30k steps = 450k env steps: 17-26 min (measured 34 min "
+               "while the machine was shared)"),
     ReproducePreset(
         name="fig6e", what="Fig. 6(e): maze sizes SMALL / MEDIUM / LARGE, GSRL vs HER",
         envs=("PointMaze-S", "PointMaze-M", "PointMaze-L"), algos=("gsrl", "her"),
-        sets=_EVAL, steps=30_000, seeds=2, full_steps=200_000,
-        budget="3 envs x 2 algos x 2 seeds x 30k steps: ~35 min (2 workers)"),
+        sets=_EVAL, steps=30_000, seeds=3, full_steps=200_000,
+        budget="3 envs x 2 algos x 3 seeds x 30k steps = 540k env steps: 20-32 min"),
     ReproducePreset(
         name="fig6g", what="Fig. 6(g): group division NOGroup, UNCERT2/3/4, NEIGH3",
         envs=("PointMaze-U",), algos=_GROUP_LABELS, algo_sets=_GROUP_SETS, sets=_EVAL,
-        steps=25_000, seeds=3, focus="asymptote",
-        budget="5 variants x 3 seeds x 25k steps: ~40 min (2 workers)"),
+        steps=30_000, seeds=3, focus="asymptote",
+        budget="5 variants x 3 seeds x 30k steps = 450k env steps: 17-26 min"),
     ReproducePreset(
         name="table1", what="Table 1: asymptotic success of the group divisions (the fig6g "
                             "runs; the asymptote column)",
         envs=("PointMaze-U",), algos=_GROUP_LABELS, algo_sets=_GROUP_SETS, sets=_EVAL,
-        steps=25_000, seeds=3, out="fig6g", focus="asymptote",
+        steps=30_000, seeds=3, out="fig6g", focus="asymptote",
         budget="the fig6g sweep (shared directory: runs done once serve both)"),
     ReproducePreset(
         name="fig6h", what="Fig. 6(h): discretisation K = 10, 20, 30",
         envs=("PointMaze-U",), algos=_DISCRETE_LABELS, algo_sets=_DISCRETE_SETS, sets=_EVAL,
-        steps=30_000, seeds=3,
-        budget="3 variants x 3 seeds x 30k steps: ~25 min (2 workers)"),
+        steps=30_000, seeds=5,
+        budget="3 variants x 5 seeds x 30k steps = 450k env steps: 17-26 min"),
     ReproducePreset(
         name="related", what="Related experience (Eq. 7): ALL (uniform replay) vs RELATED",
         envs=("PointMaze-U",), algos=_RELATED_LABELS, algo_sets=_RELATED_SETS, sets=_EVAL,
-        steps=30_000, seeds=3,
-        budget="2 variants x 3 seeds x 30k steps: ~15 min (2 workers)"),
+        steps=30_000, seeds=5,
+        budget="2 variants x 5 seeds x 30k steps = 300k env steps: 12-18 min"),
     ReproducePreset(
         name="f5", what="App. F.5: exploration, graph nodes and edges at episodes 10/50/100, "
                         "GSRL vs HER (its passive graph)",
         envs=("PointMaze-U",), algos=("gsrl", "her"),
-        sets=("eval_freq=5000", "map_episodes=10,50,100"), steps=20_000, seeds=3,
+        sets=("eval_freq=5000", "map_episodes=10,50,100"), steps=20_000, seeds=5,
         full_steps=20_000, focus="exploration",
-        budget="2 algos x 3 seeds x 100 episodes (20k steps): ~10 min (2 workers)",
+        budget="2 algos x 5 seeds x 100 episodes (20k steps) = 200k env steps: 8-12 min",
         notes=("100 training episodes of 200 steps are 20k env steps; the snapshot of "
                "episode 100 is taken at the run's last step",)),
 )}

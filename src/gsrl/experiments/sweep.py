@@ -108,6 +108,34 @@ def config_differences(recorded: dict[str, Any], planned: dict[str, Any]) -> lis
     return diffs
 
 
+def finished_runs(specs: Sequence[RunSpec], resolved: dict[str, dict[str, Any] | None],
+                  runs_root: Path) -> list[str]:
+    """The resume rule's first half: names of the planned runs that finished already.
+
+    :param specs: the planned runs
+    :param resolved: each run's planned configuration (``None``: it did not validate)
+    :param runs_root: ``DIR/runs``
+    :raises ConfigError: a finished run recorded a different configuration than planned
+    """
+    finished, conflicts = [], []
+    for spec in specs:
+        run_dir = runs_root / spec.name
+        if run_status(run_dir) != "finished":
+            continue
+        finished.append(spec.name)
+        record, planned = run_dir / "spec.json", resolved[spec.name]
+        if planned is not None and record.is_file():
+            recorded = json.loads(record.read_text()).get("config") or {}
+            diffs = config_differences(recorded, planned)
+            if diffs:
+                conflicts.append(f"{spec.name} ({'; '.join(diffs[:3])})")
+    if conflicts:
+        raise ConfigError(f"{len(conflicts)} finished run(s) in {str(runs_root)!r} ran a "
+                          f"different configuration, e.g. {conflicts[0]}; use another --out "
+                          "or delete those run directories")
+    return finished
+
+
 def _spec_record(spec: RunSpec, config: dict[str, Any] | None, error: str) -> dict[str, Any]:
     return {"name": spec.name, "env": spec.env, "algo": spec.algo, "method": spec.method,
             "seed": spec.seed, "steps": spec.steps, "sets": list(spec.sets),
@@ -171,25 +199,8 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
         except ConfigError as exc:
             resolved[spec.name], errors[spec.name] = None, str(exc)
 
-    # Resume: finished runs are kept, provided they ran what is planned now.
-    result = SweepResult(out=root, total=len(specs))
-    conflicts: list[str] = []
-    for spec in specs:
-        run_dir = runs_root / spec.name
-        if run_status(run_dir) != "finished":
-            continue
-        result.skipped.append(spec.name)
-        record = run_dir / "spec.json"
-        planned = resolved[spec.name]
-        if planned is not None and record.is_file():
-            recorded = json.loads(record.read_text()).get("config") or {}
-            diffs = config_differences(recorded, planned)
-            if diffs:
-                conflicts.append(f"{spec.name} ({'; '.join(diffs[:3])})")
-    if conflicts:
-        raise ConfigError(f"{len(conflicts)} finished run(s) in {str(runs_root)!r} ran a "
-                          f"different configuration, e.g. {conflicts[0]}; use another --out "
-                          "or delete those run directories")
+    result = SweepResult(out=root, total=len(specs),
+                         skipped=finished_runs(specs, resolved, runs_root))
 
     root.mkdir(parents=True, exist_ok=True)
     (root / "sweep.json").write_text(json.dumps({
