@@ -41,7 +41,7 @@ from gsrl.proposers.graph_feed import GraphFeed
 from gsrl.proposers.gsrl import GSRLProposer
 from gsrl.sb3.agents import make_model, resolve_backbone, value_function
 from gsrl.sb3.buffers import RelatedHerReplayBuffer
-from gsrl.sb3.wrappers import BehaviourGoalWrapper
+from gsrl.sb3.wrappers import BehaviourGoalWrapper, EpisodeEndHook
 from gsrl.selector import GroupSelector
 
 
@@ -55,6 +55,10 @@ class Agent:
     env: DummyVecEnv
     eval_wrapper: Callable[[gym.Env], gym.Env] | None = None
     """wraps the evaluation env (e.g. a planner that sets subgoals); None: evaluate as is"""
+    episode_end: EpisodeEndHook | None = None
+    """the training env's outermost gsrl wrapper (checkpoints between episodes)"""
+    base_env: gym.Env | None = None
+    """the unwrapped training env (its random state is checkpointed)"""
 
 
 def goal_bounds(env: gym.Env, goal_low: Sequence[float] | None = None,
@@ -173,6 +177,7 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
         if config.algo == "map" else None
 
     go_explore: list[GoExploreWrapper] = []
+    hooks: list[EpisodeEndHook] = []
 
     def build_train_env() -> gym.Env:
         env: gym.Env = BehaviourGoalWrapper(base, proposer, feed)
@@ -182,7 +187,8 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
             env = GoExploreWrapper(env, config.mega.go_explore, proposer.report_reached)
             proposer.outcomes_from_wrapper = True  # success = reached at any step (mrl)
             go_explore.append(env)
-        return Monitor(env)
+        hooks.append(EpisodeEndHook(env))
+        return Monitor(hooks[-1])
 
     vec_env = DummyVecEnv([build_train_env])
     try:
@@ -207,7 +213,7 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
                                        config.map.saved_pool, config.seed)]
         if config.map.eval_planner:
             eval_wrapper = map_eval_wrapper(config, planner)
-    return Agent(model, proposer, feed, vec_env, eval_wrapper)
+    return Agent(model, proposer, feed, vec_env, eval_wrapper, hooks[0], base)
 
 
 def map_eval_wrapper(config: TrainConfig, planner: LandmarkPlanner

@@ -43,23 +43,52 @@ def train(
                                                    "(repeatable; see `gsrl config`)")] = None,
     overwrite: Annotated[bool, typer.Option(help="replace an existing run directory")] = False,
     progress: Annotated[bool | None, typer.Option(help="progress bar")] = None,
+    checkpoint_every: Annotated[int | None, typer.Option(
+        help="env steps between checkpoints (default: the config's checkpoint_every; "
+             "0: only on Ctrl-C/SIGTERM)")] = None,
+    resume: Annotated[Path | None, typer.Option(
+        help="continue the run in this directory from its newest checkpoint (its own "
+             "config.yaml; only --steps, --checkpoint-every and --progress may change)")] = None,
 ) -> None:
-    """Train one run and write its run directory (config, logs, checkpoint, summary, plot)."""
+    """Train one run and write its run directory (config, logs, checkpoints, summary, plot).
+
+    Ctrl-C or SIGTERM finish the current episode, write a checkpoint and stop (exit code
+    130 / 143); `gsrl train --resume RUN_DIR` continues from there.
+    """
     from gsrl.config import build_config
-    from gsrl.train import check_env_id, default_run_dir
+    from gsrl.train import RunStopped, check_env_id, default_run_dir
     from gsrl.train import train as run_training
 
     try:
-        cfg = build_config(config, set_ or [], env=env, algo=algo, steps=steps, seed=seed,
-                           progress_bar=progress)
-        check_env_id(cfg.env)
-        target = run_dir if run_dir is not None else default_run_dir(cfg, out)
-        typer.echo(f"gsrl: training {cfg.algo} on {cfg.env} for {cfg.steps} steps "
-                   f"(seed {cfg.seed}) -> {target}")
-        result = run_training(cfg, target, overwrite=overwrite)
+        if resume is not None:
+            given = {"--env": env, "--algo": algo, "--seed": seed, "--config": config,
+                     "--run-dir": run_dir, "--set": set_ or None}
+            clash = [name for name, value in given.items() if value is not None]
+            if clash or overwrite:
+                raise ConfigError(f"--resume continues a run with its own config.yaml; drop "
+                                  f"{', '.join(clash + (['--overwrite'] if overwrite else []))}")
+            saved = resume / "config.yaml"
+            if not saved.is_file():
+                raise ConfigError(f"{str(resume)!r} is not a run directory (no config.yaml)")
+            cfg = build_config(saved, [], steps=steps, progress_bar=progress,
+                               checkpoint_every=checkpoint_every)
+            target = resume
+            typer.echo(f"gsrl: resuming {cfg.algo} on {cfg.env} (seed {cfg.seed}) up to "
+                       f"{cfg.steps} steps -> {target}")
+        else:
+            cfg = build_config(config, set_ or [], env=env, algo=algo, steps=steps, seed=seed,
+                               progress_bar=progress, checkpoint_every=checkpoint_every)
+            check_env_id(cfg.env)
+            target = run_dir if run_dir is not None else default_run_dir(cfg, out)
+            typer.echo(f"gsrl: training {cfg.algo} on {cfg.env} for {cfg.steps} steps "
+                       f"(seed {cfg.seed}) -> {target}")
+        result = run_training(cfg, target, overwrite=overwrite, resume=resume is not None)
     except ConfigError as exc:
         _fail(str(exc))
         return
+    except RunStopped as exc:
+        typer.echo(f"gsrl: {exc}", err=True)
+        raise typer.Exit(code=exc.exit_code) from None
     s = result.summary
 
     def fmt(value: float | None) -> str:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import numbers
 import types
 import typing
 from dataclasses import dataclass, field
@@ -274,11 +275,21 @@ class TrainConfig:
     """GSRL: training episodes at which to save the map (graph, boundary, groups, goal)"""
     progress_bar: bool = True
     """show a progress bar while training"""
+    checkpoint_every: int = 10000
+    """env steps between checkpoints for --resume (taken at the next episode end; 0: only on
+    SIGINT/SIGTERM)"""
+    checkpoint_keep: int = 2
+    """checkpoints kept in RUN_DIR/checkpoints (older ones are deleted)"""
     device: str = "cpu"
     """torch device"""
 
     def validate(self) -> TrainConfig:
-        """Check value ranges; raise :class:`ConfigError` naming the first bad value."""
+        """Check types and value ranges; raise :class:`ConfigError` naming the first bad value.
+
+        Types are checked too (floats finite, integers within int64), so a configuration built
+        in Python (``TrainConfig(steps="10")``) fails here, not deep inside training.
+        """
+        _check_types(self)
         _check_choice("algo", self.algo, ALGOS)
         _check_choice("backbone", self.backbone, BACKBONES)
         _check_choice("goal_selection_strategy", self.goal_selection_strategy,
@@ -286,10 +297,15 @@ class TrainConfig:
         for name in ("steps", "batch_size", "buffer_size", "eval_freq", "eval_episodes", "threads",
                      "n_sampled_goal"):
             _check_range(name, getattr(self, name), low=1)
-        for name in ("learning_starts", "gradient_steps", "seed"):
+        for name in ("learning_starts", "gradient_steps", "seed", "checkpoint_every"):
             _check_range(name, getattr(self, name), low=0)
+        _check_range("checkpoint_keep", self.checkpoint_keep, low=1)
         _check_range("learning_rate", self.learning_rate, low=0.0, low_open=True)
-        _check_range("gamma", self.gamma, low=0.0, high=1.0, high_open=False)
+        _check_range("gamma", self.gamma, low=0.0, high=1.0, low_open=True)
+        # numpy's global seeding (SB3's set_random_seed) takes 0 .. 2**32 - 1 only
+        _check_range("seed", self.seed, low=0, high=MAX_SEED)
+        _check_range("threads", self.threads, low=1, high=MAX_THREADS)
+        _check_device(self.device)
         _check_range("tau", self.tau, low=0.0, high=1.0, low_open=True)
         _check_range("action_noise", self.action_noise, low=0.0)
         _check_range("random_action_prob", self.random_action_prob, low=0.0, high=1.0)
@@ -381,6 +397,87 @@ def _plain(value: Any) -> Any:
 def _check_choice(name: str, value: str, allowed: tuple[str, ...]) -> None:
     if value not in allowed:
         raise ConfigError(f"{name}={value!r} is not allowed; choose one of: {', '.join(allowed)}")
+
+
+MAX_SEED = 2**32 - 1
+"""largest seed numpy's legacy global seeding (and so SB3) accepts"""
+MAX_THREADS = 1024
+"""more torch threads than any CPU has cores (torch itself overflows at 2**31)"""
+_INT64 = 2**63 - 1
+_DEVICES = ("auto", "cpu", "cuda", "cuda:N", "mps")
+
+
+def _show(value: Any) -> str:
+    """``repr(value)`` on one line, shortened: for error messages."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _check_device(value: str) -> None:
+    name, _, index = value.partition(":")
+    ok = value in _DEVICES or (name == "cuda" and index.isdigit())
+    if not ok:
+        raise ConfigError(f"device={value!r} is not allowed; choose one of: {', '.join(_DEVICES)}")
+
+
+def _check_types(obj: Any, prefix: str = "") -> None:
+    """Every field of the dataclass ``obj`` (recursively: its sections) has its declared type.
+
+    ``apply_overrides`` coerces what it is given; this catches values set directly in Python.
+    """
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        key, value, tp = f"{prefix}{f.name}", getattr(obj, f.name), hints[f.name]
+        if dataclasses.is_dataclass(tp):
+            assert isinstance(tp, type)
+            if not isinstance(value, tp):
+                raise ConfigError(f"{key}={_show(value)} must be a section of keys "
+                                  f"({tp.__name__})")
+            _check_types(value, f"{key}.")
+        else:
+            _check_type(key, value, tp)
+
+
+def _check_type(key: str, value: Any, tp: Any) -> None:
+    """One value against one annotation (int, float, str, bool, tuple[X, ...], X | None,
+    Literal[...]); floats must be finite and integers fit in int64."""
+    origin = get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in get_args(tp) if a is not type(None)]
+        if value is None and len(args) < len(get_args(tp)):
+            return
+        first: ConfigError | None = None
+        for arg in args:
+            try:
+                _check_type(key, value, arg)
+                return
+            except ConfigError as exc:
+                first = first or exc
+        assert first is not None
+        raise first
+    if origin is Literal:
+        _check_choice(key, value, tuple(get_args(tp)))
+    elif origin is tuple:
+        if not isinstance(value, (tuple, list)):
+            raise ConfigError(f"{key}={_show(value)} must be a list")
+        for item in value:
+            _check_type(key, item, get_args(tp)[0])
+    elif tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}={_show(value)} must be true or false")
+    elif tp is int:
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise ConfigError(f"{key}={_show(value)} must be an integer")
+        if not -_INT64 <= int(value) <= _INT64:
+            raise ConfigError(f"{key}={_show(value)} is out of range; allowed: a 64-bit integer")
+    elif tp is float:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise ConfigError(f"{key}={_show(value)} must be a number")
+        if not math.isfinite(float(value)):
+            raise ConfigError(f"{key}={_show(value)} must be a finite number")
+    elif tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}={_show(value)} must be a string")
 
 
 def _check_range(name: str, value: float, low: float | None = None, high: float | None = None,

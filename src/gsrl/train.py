@@ -12,12 +12,17 @@ Run directory layout::
       learning_curve.png  evaluation success vs env steps
       maps/episode_{n:05d}.npz  the map after n training episodes, n in ``map_episodes``
                           (runs with a graph; see :mod:`gsrl.sb3.map_callback`)
+      checkpoints/step_{N:010d}/  the newest ``checkpoint_keep`` checkpoints, every
+                          ``checkpoint_every`` steps and on SIGINT/SIGTERM (:mod:`gsrl.run_state`)
+
+``train(..., resume=True)`` continues a run from its newest usable checkpoint.
 """
 
 from __future__ import annotations
 
 import json
-import time
+import shutil
+import threading
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -37,8 +42,11 @@ from gsrl.agent import Agent, make_agent
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
 from gsrl.envs.presets import get_preset, make_env
 from gsrl.plotting import plot_learning_curve
+from gsrl.run_state import RunCheckpointer, restore_run, signal_name
 from gsrl.sb3.agents import resolve_backbone
 from gsrl.sb3.callbacks import EpisodeStatsCallback, EvalReporter
+from gsrl.sb3.checkpoint import CheckpointError, find_checkpoint
+from gsrl.sb3.log_formats import continued_logger
 from gsrl.sb3.map_callback import MapSnapshotCallback
 from gsrl.summary import curve_summary, read_eval_curve
 
@@ -50,6 +58,24 @@ class RunResult:
     run_dir: Path
     model: OffPolicyAlgorithm
     summary: dict[str, Any]
+
+
+class RunStopped(Exception):
+    """Training stopped before ``config.steps`` (a signal): the run can be resumed.
+
+    :param message: one line for the user (step, checkpoint, how to resume)
+    :param exit_code: 128 + the signal number, as shells report it
+    """
+
+    def __init__(self, message: str, exit_code: int):
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+def run_identity(config: TrainConfig) -> dict[str, Any]:
+    """Manifest entries a checkpoint must match to be resumed by ``config``."""
+    return {"env": config.env, "algo": config.algo, "backbone": config.backbone,
+            "seed": config.seed}
 
 
 def default_run_dir(config: TrainConfig, out: str | Path = "runs") -> Path:
@@ -75,6 +101,7 @@ def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
             (path / name).unlink(missing_ok=True)
         for events in path.glob("events.out.tfevents.*"):
             events.unlink()
+        shutil.rmtree(path / "checkpoints", ignore_errors=True)
     path.mkdir(parents=True, exist_ok=True)
     return path
 
@@ -113,24 +140,46 @@ def check_env_id(env_id: str) -> None:
 
 
 def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
-          echo: bool = True) -> RunResult:
+          echo: bool = True, resume: bool = False) -> RunResult:
     """Train one run and write its directory (see module docstring).
 
-    :param config: validated configuration
+    :param config: validated configuration (to resume: the run's own ``config.yaml``, with
+        ``steps`` possibly raised to extend it)
     :param run_dir: directory for this run (created; refused if it holds a run)
     :param overwrite: replace an existing run in ``run_dir``
     :param echo: print one line per evaluation
+    :param resume: continue the run in ``run_dir`` from its newest usable checkpoint
+    :raises ConfigError: bad config, or nothing to resume
+    :raises RunStopped: SIGINT/SIGTERM arrived; a checkpoint was written first
     """
     config.validate()
     check_env_id(config.env)
-    path = prepare_run_dir(run_dir, overwrite=overwrite)
+    ckpt = None
+    if resume:
+        path = Path(run_dir)
+        try:
+            expect = run_identity(config)
+            if config.backbone == "auto":   # resolved when the env is built
+                expect.pop("backbone")
+            ckpt = find_checkpoint(path, expect=expect)
+        except CheckpointError as exc:
+            raise ConfigError(str(exc)) from None
+        if ckpt.step >= config.steps:
+            ckpt.close()
+            raise ConfigError(f"the run in {str(path)!r} already has {ckpt.step} steps; give "
+                              f"--steps larger than {ckpt.step} to extend it")
+    else:
+        path = prepare_run_dir(run_dir, overwrite=overwrite)
     th.set_num_threads(config.threads)
 
     agent = build_agent(config)
     model, env = agent.model, agent.env
     config = apply_overrides(config, {"backbone": resolve_backbone(config, env.action_space)})
     (path / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
-    model.set_logger(configure(str(path), ["csv", "tensorboard"]))
+    if ckpt is None:
+        model.set_logger(configure(str(path), ["csv", "tensorboard"]))
+    else:
+        model.set_logger(continued_logger(path, int(ckpt.state["csv_rows"]), ckpt.step))
     eval_env = make_eval_env(config, agent)
 
     def report(step: int, rate: float, seconds: float) -> None:
@@ -142,19 +191,53 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     eval_cb = EvalCallback(eval_env, n_eval_episodes=config.eval_episodes,
                            eval_freq=config.eval_freq, log_path=str(path),
                            deterministic=True, callback_after_eval=reporter, verbose=0)
+    stats_cb = EpisodeStatsCallback(agent.feed, agent.proposer)
     maps_cb = MapSnapshotCallback(agent.feed, agent.proposer, path, config.map_episodes,
                                   config.env)
-    start = time.perf_counter()
-    model.learn(total_timesteps=config.steps, callback=CallbackList(
-        [eval_cb, EpisodeStatsCallback(agent.feed, agent.proposer), maps_cb]),
-                progress_bar=config.progress_bar, log_interval=4)
-    seconds = time.perf_counter() - start
+    named = {"eval": eval_cb, "reporter": reporter, "stats": stats_cb, "maps": maps_cb}
+    checkpointer = RunCheckpointer(path, config.checkpoint_every, agent, eval_env, named,
+                                   meta=run_identity(config), keep=config.checkpoint_keep,
+                                   final_window=_episode_steps(env))
+    if ckpt is not None:
+        try:
+            restore_run(ckpt, agent, eval_env, named, checkpointer)
+        except CheckpointError as exc:
+            raise ConfigError(str(exc)) from None
+        finally:
+            ckpt.close()
+        if echo:
+            print(f"[{config.env} {config.algo} seed {config.seed}] resumed at step "
+                  f"{model.num_timesteps} from {ckpt.path}", flush=True)
+    on_main_thread = threading.current_thread() is threading.main_thread()
+    if on_main_thread:
+        checkpointer.install_signal_handlers()
+    try:
+        model.learn(total_timesteps=config.steps - model.num_timesteps,
+                    callback=CallbackList([eval_cb, stats_cb, maps_cb, checkpointer]),
+                    progress_bar=config.progress_bar, log_interval=4,
+                    reset_num_timesteps=ckpt is None)
+        if checkpointer.pending is not None:   # the last episode's state: lets --steps extend
+            checkpointer.save()
+    finally:
+        if on_main_thread:
+            checkpointer.restore_signal_handlers()
+        env.close()
+        eval_env.close()
+    seconds = checkpointer.elapsed()
+    if checkpointer.signal is not None:
+        last = checkpointer.written[-1] if checkpointer.written else None
+        where = f"checkpoint {last.name} written" if last else "no checkpoint written"
+        raise RunStopped(f"stopped by {signal_name(checkpointer.signal)} at step "
+                         f"{model.num_timesteps}; {where}; continue with: gsrl train --resume "
+                         f"{path}", exit_code=128 + int(checkpointer.signal))
     model.save(path / "model.zip")
-    env.close()
-    eval_env.close()
-
     summary = write_summary(path, config, seconds, int(model.num_timesteps))
     return RunResult(path, model, summary)
+
+
+def _episode_steps(env: DummyVecEnv) -> int:
+    spec = env.envs[0].spec
+    return int(spec.max_episode_steps) if spec and spec.max_episode_steps else 1000
 
 
 def write_summary(path: Path, config: TrainConfig, seconds: float, timesteps: int

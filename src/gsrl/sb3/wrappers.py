@@ -9,7 +9,8 @@ so evaluation always sees the real target.
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -87,4 +88,25 @@ class BehaviourGoalWrapper(gym.Wrapper):
         out = dict(obs)
         assert self.behaviour_goal is not None
         out["desired_goal"] = self.behaviour_goal.copy()
+        return out
+
+
+class EpisodeEndHook(gym.Wrapper):
+    """Call a one-shot function when the current episode ends, *before* the VecEnv resets.
+
+    The outermost gsrl wrapper of a training env. SB3's ``DummyVecEnv`` resets an env inside the
+    ``step`` that ends its episode, and the reset already asks the goal proposer for the next
+    behaviour goal; a checkpoint of the proposer, graph and env random state taken here is the
+    state *between* two episodes, from which a resumed run replays that reset exactly.
+    """
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self.callback: Callable[[], None] | None = None
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        out = self.env.step(action)
+        if (out[2] or out[3]) and self.callback is not None:
+            callback, self.callback = self.callback, None
+            callback()
         return out
