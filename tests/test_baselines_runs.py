@@ -89,7 +89,7 @@ def test_map_can_plan_during_training(tmp_path: Path) -> None:
     config = build_config(None, [*TINY, "env=PointMaze-U", "algo=map", *SMALL["map"],
                                  "map.train_planner=true", "map.replan_every=5"])
     agent = build_agent(config)
-    assert isinstance(agent.env.envs[0].env, PlannerWrapper)
+    assert isinstance(agent.env.envs[0].env.env, PlannerWrapper)   # Monitor > EpisodeEndHook >
     result = train(config, tmp_path / "run", echo=False)
     assert result.summary["total_timesteps"] == 800
 

@@ -41,6 +41,7 @@ from gsrl.proposers.graph_feed import GraphFeed
 from gsrl.proposers.gsrl import GSRLProposer
 from gsrl.sb3.agents import make_model, resolve_backbone, value_function
 from gsrl.sb3.buffers import RelatedHerReplayBuffer
+from gsrl.sb3.guards import FiniteCheckWrapper
 from gsrl.sb3.wrappers import BehaviourGoalWrapper, EpisodeEndHook
 from gsrl.selector import GroupSelector
 
@@ -59,6 +60,19 @@ class Agent:
     """the training env's outermost gsrl wrapper (checkpoints between episodes)"""
     base_env: gym.Env | None = None
     """the unwrapped training env (its random state is checkpointed)"""
+
+
+def check_goal_env(env: gym.Env) -> None:
+    """:raises ConfigError: ``env`` is not a goal-conditioned env (a Dict observation with
+    ``observation``, ``achieved_goal`` and ``desired_goal``, and ``compute_reward``)"""
+    space = env.observation_space
+    keys = ("observation", "achieved_goal", "desired_goal")
+    name = env.spec.id if env.spec is not None else type(env.unwrapped).__name__
+    if not isinstance(space, spaces.Dict) or any(k not in space.spaces for k in keys):
+        raise ConfigError(f"env {name!r} is not a GoalEnv: its observation must be a Dict with "
+                          f"keys {', '.join(keys)}")
+    if not callable(getattr(env.unwrapped, "compute_reward", None)):
+        raise ConfigError(f"env {name!r} is not a GoalEnv: it has no compute_reward()")
 
 
 def goal_bounds(env: gym.Env, goal_low: Sequence[float] | None = None,
@@ -134,7 +148,13 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
     """
     config.validate()
     base = env() if callable(env) and not isinstance(env, gym.Env) else env
-    assert isinstance(base, gym.Env)
+    if not isinstance(base, gym.Env):
+        raise ConfigError(f"make_agent needs a gymnasium.Env, got {type(base).__name__}")
+    check_goal_env(base)
+    horizon = base.spec.max_episode_steps if base.spec is not None else None
+    if horizon and config.buffer_size <= horizon:
+        raise ConfigError(f"buffer_size={config.buffer_size}: the replay buffer must hold more "
+                          f"than one episode (allowed: > {horizon})")
     want_graph = config.algo == "gsrl" or config.graph_stats
     feed = make_feed(config, base, goal_low, goal_high, max_step, exact_cells) \
         if want_graph else None
@@ -180,7 +200,8 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
     hooks: list[EpisodeEndHook] = []
 
     def build_train_env() -> gym.Env:
-        env: gym.Env = BehaviourGoalWrapper(base, proposer, feed)
+        # NaN/inf in observations or rewards stop the run before the graph or buffer see them
+        env: gym.Env = BehaviourGoalWrapper(FiniteCheckWrapper(base), proposer, feed)
         if planner is not None and config.map.train_planner:
             env = PlannerWrapper(env, planner, config.map.replan_every, relabel_reward=True)
         if isinstance(proposer, MEGAProposer) and config.mega.go_explore > 0:
@@ -195,7 +216,11 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
         resolve_backbone(config, vec_env.action_space)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
-    model = make_model(config, vec_env, buffer_class, buffer_kwargs)
+    try:
+        model = make_model(config, vec_env, buffer_class, buffer_kwargs)
+    except MemoryError as exc:
+        raise ConfigError(f"buffer_size={config.buffer_size}: cannot allocate the replay "
+                          f"buffer ({exc or 'out of memory'})") from None
     if go_explore:  # MEGA: random actions once the behaviour goal has been reached
         model.extra_random_prob = go_explore[0].random_prob  # type: ignore[attr-defined]
     value_fn = value_function(model)

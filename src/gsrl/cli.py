@@ -261,12 +261,23 @@ def map_(
 
 
 def main() -> None:
-    """Console entry point."""
+    """Console entry point: usage errors (bad flag, bad option value) are one line, exit 2."""
+    try:  # newer typer vendors click
+        from typer._click.exceptions import UsageError
+    except ImportError:  # pragma: no cover - typer that depends on click
+        from click.exceptions import UsageError  # type: ignore[assignment]
     try:
-        app()
-    except KeyboardInterrupt:  # pragma: no cover - interactive
+        code = app(standalone_mode=False)
+    except UsageError as exc:
+        message = " ".join(exc.format_message().split())
+        if message:  # empty for a bare `gsrl`, whose help is already printed
+            where = exc.ctx.command_path if exc.ctx is not None else "gsrl"
+            typer.echo(f"gsrl: error: {message} (see '{where} --help')", err=True)
+        sys.exit(2)
+    except (KeyboardInterrupt, typer.Abort):  # pragma: no cover - interactive
         typer.echo("gsrl: interrupted", err=True)
         sys.exit(130)
+    sys.exit(code if isinstance(code, int) else 0)
 
 
 if __name__ == "__main__":  # pragma: no cover

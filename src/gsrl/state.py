@@ -232,8 +232,11 @@ class _Restore:
             into.load_state_dict(self._tensor(key))
             return into
         if "__obj__" in tree:
-            cls = _resolve_class(tree["__obj__"])
-            obj = into if type(into) is cls else object.__new__(cls)
+            if into is not None and \
+                    f"{type(into).__module__}:{type(into).__qualname__}" == tree["__obj__"]:
+                obj = into
+            else:
+                obj = object.__new__(_resolve_class(tree["__obj__"]))
             self.made[path] = obj   # children may refer back to it
             current = _attributes(obj) if obj is into else {}
             for name, sub in tree["attrs"].items():

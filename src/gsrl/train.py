@@ -45,7 +45,8 @@ from gsrl.plotting import plot_learning_curve
 from gsrl.run_state import RunCheckpointer, restore_run, signal_name
 from gsrl.sb3.agents import resolve_backbone
 from gsrl.sb3.callbacks import EpisodeStatsCallback, EvalReporter
-from gsrl.sb3.checkpoint import CheckpointError, find_checkpoint
+from gsrl.sb3.checkpoint import CheckpointError, find_checkpoint, list_checkpoints
+from gsrl.sb3.guards import FiniteCheckWrapper, FiniteLossCallback, NonFiniteError
 from gsrl.sb3.log_formats import continued_logger
 from gsrl.sb3.map_callback import MapSnapshotCallback
 from gsrl.summary import curve_summary, read_eval_curve
@@ -61,10 +62,11 @@ class RunResult:
 
 
 class RunStopped(Exception):
-    """Training stopped before ``config.steps`` (a signal): the run can be resumed.
+    """Training stopped before ``config.steps``: a signal (a checkpoint was written first) or a
+    NaN/inf (the newest checkpoint, written before it, is the last good state).
 
     :param message: one line for the user (step, checkpoint, how to resume)
-    :param exit_code: 128 + the signal number, as shells report it
+    :param exit_code: 128 + the signal number, as shells report it; 1 for a NaN/inf
     """
 
     def __init__(self, message: str, exit_code: int):
@@ -84,17 +86,28 @@ def default_run_dir(config: TrainConfig, out: str | Path = "runs") -> Path:
     return Path(out) / f"{config.env}__{config.algo}__{config.seed}__{stamp}"
 
 
-def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
-    """Create ``run_dir``; refuse an existing non-empty one unless ``overwrite``.
+def check_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
+    """Refuse a run directory that can't be used, writing nothing.
 
-    :raises ConfigError: the directory exists and holds files
+    :raises ConfigError: it exists and is not a directory, or holds files (without
+        ``overwrite``)
     """
     path = Path(run_dir)
     if path.exists() and not path.is_dir():
         raise ConfigError(f"run directory {str(path)!r} exists and is not a directory")
     if path.is_dir() and any(path.iterdir()) and not overwrite:
         raise ConfigError(f"run directory {str(path)!r} already holds a run; "
-                          "use --overwrite to replace it")
+                          "use --overwrite to replace it or --resume to continue it")
+    return path
+
+
+def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
+    """Create ``run_dir``; refuse an existing non-empty one unless ``overwrite``, which deletes
+    the old run's files.
+
+    :raises ConfigError: see :func:`check_run_dir`
+    """
+    path = check_run_dir(run_dir, overwrite)
     if path.is_dir() and overwrite:
         for name in ("progress.csv", "summary.json", "model.zip", "evaluations.npz",
                      "learning_curve.png", "config.yaml"):
@@ -150,7 +163,8 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     :param echo: print one line per evaluation
     :param resume: continue the run in ``run_dir`` from its newest usable checkpoint
     :raises ConfigError: bad config, or nothing to resume
-    :raises RunStopped: SIGINT/SIGTERM arrived; a checkpoint was written first
+    :raises RunStopped: SIGINT/SIGTERM arrived (a checkpoint was written first), or a NaN/inf
+        in an observation, reward, loss or parameter (named, with its step)
     """
     config.validate()
     check_env_id(config.env)
@@ -169,12 +183,14 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
             raise ConfigError(f"the run in {str(path)!r} already has {ckpt.step} steps; give "
                               f"--steps larger than {ckpt.step} to extend it")
     else:
-        path = prepare_run_dir(run_dir, overwrite=overwrite)
+        path = check_run_dir(run_dir, overwrite=overwrite)
     th.set_num_threads(config.threads)
 
-    agent = build_agent(config)
+    agent = build_agent(config)   # bad settings fail here, before anything is written
     model, env = agent.model, agent.env
     config = apply_overrides(config, {"backbone": resolve_backbone(config, env.action_space)})
+    if ckpt is None:
+        prepare_run_dir(path, overwrite=overwrite)
     (path / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
     if ckpt is None:
         model.set_logger(configure(str(path), ["csv", "tensorboard"]))
@@ -208,16 +224,27 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
         if echo:
             print(f"[{config.env} {config.algo} seed {config.seed}] resumed at step "
                   f"{model.num_timesteps} from {ckpt.path}", flush=True)
+    for wrapper in _wrapper_chain(env.envs[0]):
+        if isinstance(wrapper, FiniteCheckWrapper):
+            wrapper.steps = int(model.num_timesteps)   # its messages count env steps
+    selector = getattr(agent.proposer, "selector", None)
+    # before the checkpointer: a checkpoint is never written after a non-finite update
+    guard = FiniteLossCallback({"selector": selector.net} if selector is not None else None)
     on_main_thread = threading.current_thread() is threading.main_thread()
     if on_main_thread:
         checkpointer.install_signal_handlers()
     try:
         model.learn(total_timesteps=config.steps - model.num_timesteps,
-                    callback=CallbackList([eval_cb, stats_cb, maps_cb, checkpointer]),
+                    callback=CallbackList([eval_cb, stats_cb, maps_cb, guard, checkpointer]),
                     progress_bar=config.progress_bar, log_interval=4,
                     reset_num_timesteps=ckpt is None)
         if checkpointer.pending is not None:   # the last episode's state: lets --steps extend
             checkpointer.save()
+    except NonFiniteError as exc:
+        good = checkpointer.written[-1] if checkpointer.written else _newest_checkpoint(path)
+        where = (f"the last good checkpoint is {good.name}; continue with: gsrl train "
+                 f"--resume {path}") if good else "no checkpoint was written before it"
+        raise RunStopped(f"{exc}; training stopped; {where}", exit_code=1) from None
     finally:
         if on_main_thread:
             checkpointer.restore_signal_handlers()
@@ -233,6 +260,18 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     model.save(path / "model.zip")
     summary = write_summary(path, config, seconds, int(model.num_timesteps))
     return RunResult(path, model, summary)
+
+
+def _wrapper_chain(env: gym.Env) -> list[gym.Env]:
+    chain = [env]
+    while isinstance(chain[-1], gym.Wrapper):
+        chain.append(chain[-1].env)
+    return chain
+
+
+def _newest_checkpoint(path: Path) -> Path | None:
+    found = list_checkpoints(path)
+    return found[-1] if found else None
 
 
 def _episode_steps(env: DummyVecEnv) -> int:

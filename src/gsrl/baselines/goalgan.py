@@ -277,6 +277,8 @@ class GoalGANProposer(GoalProposer):
         self.successes = np.zeros((len(self.goals), self.attempts))
         self.n_replayed = n_old
         self.episode = 0
+        # how far apart the round's goals are (a collapsed generator shows as ~goal_noise)
+        self.stats["goal/round_spread"] = float(self.goals.std(axis=0).mean())
 
     def choose(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         self.stats = {}
