@@ -93,6 +93,29 @@ def test_a_half_finished_sweep_reruns_only_what_is_missing(tmp_path: Path,
     assert (out / "summary.md").is_file() and (out / "summary.csv").is_file()
 
 
+def test_an_interrupted_run_with_a_checkpoint_is_resumed_not_restarted(
+        tmp_path: Path, backend: FakeBackend) -> None:
+    out = tmp_path / "sweep"
+    _compare(out, algos=("her",))
+    runs = out / "runs"
+    interrupted, plain = runs / "PointMaze-U__her__0", runs / "PointMaze-U__her__1"
+    for run in (interrupted, plain):
+        (run / "summary.json").unlink()
+        (run / "progress.csv").write_text("partial")
+    (interrupted / "checkpoints" / "step_0000000400").mkdir(parents=True)
+    backend.jobs.clear()
+    _compare(out, algos=("her",))
+    resume = {j.name: j.resume for j in backend.jobs}
+    assert resume == {"PointMaze-U__her__0": True, "PointMaze-U__her__1": False}
+    assert (interrupted / "checkpoints").is_dir()          # kept for the resume
+    assert not (plain / "progress.csv").read_text() == "partial"   # restarted afresh
+    # a checkpoint of another configuration is not resumed
+    (interrupted / "summary.json").unlink()
+    planned = json.loads((interrupted / "spec.json").read_text())["config"]
+    assert sweep_module._resumable(interrupted, planned)
+    assert not sweep_module._resumable(interrupted, dict(planned, gamma=0.9))
+
+
 def test_unknown_algo_and_bad_set_are_recorded_and_the_rest_runs(tmp_path: Path,
                                                                  backend: FakeBackend) -> None:
     out = tmp_path / "sweep"

@@ -37,6 +37,8 @@ class RunJob:
     name: str
     run_dir: str
     config: dict[str, Any]
+    resume: bool = False
+    """continue the unfinished run in ``run_dir`` from its checkpoint (afresh if unusable)"""
 
 
 @dataclass
@@ -107,7 +109,14 @@ def run_job(job: RunJob) -> RunOutcome:
                 config = config_from_dict(job.config)
                 print(f"gsrl: run {job.name}: {config.algo} on {config.env}, {config.steps} "
                       f"steps, seed {config.seed}", flush=True)
-                result = train(config, path, overwrite=True, echo=True)
+                result = None
+                if job.resume:
+                    try:
+                        result = train(config, path, echo=True, resume=True)
+                    except ConfigError as exc:   # no usable checkpoint after all
+                        print(f"gsrl: cannot resume ({exc}); starting afresh", flush=True)
+                if result is None:
+                    result = train(config, path, overwrite=True, echo=True)
             return RunOutcome(job.name, "finished", time.perf_counter() - start,
                               summary=result.summary)
         except Exception as exc:

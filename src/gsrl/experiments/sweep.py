@@ -13,10 +13,12 @@ Sweep directory::
       plots/                        learning_curves.png, exploration.png, maps/*.png
 
 **Resume rule.** Re-running the same command skips every run whose ``summary.json`` exists
-(finished) and re-runs the others: a failed run (``error.txt``) or an unfinished one (a
-directory without either, e.g. after Ctrl-C) is deleted and started afresh (runs have no
-mid-run checkpoints). A finished run whose recorded configuration differs from the planned
-one stops the sweep before anything runs (use another ``--out`` or delete that run).
+(finished) and re-runs the others: an unfinished run (a directory without either, e.g. after
+Ctrl-C or a crash) that has a checkpoint of the planned configuration continues from it (local
+backend; see :mod:`gsrl.run_state`); a failed run (``error.txt``) or an unfinished one without
+a usable checkpoint is deleted and started afresh. A finished run whose recorded configuration
+differs from the planned one stops the sweep before anything runs (use another ``--out`` or
+delete that run).
 
 **Failures.** A run whose configuration does not validate (an unknown algorithm, a bad
 ``--set`` value, an unknown env) is recorded as failed with its one-line error without being
@@ -136,6 +138,19 @@ def finished_runs(specs: Sequence[RunSpec], resolved: dict[str, dict[str, Any] |
     return finished
 
 
+def _resumable(run_dir: Path, planned: dict[str, Any]) -> bool:
+    """An unfinished run (no summary, no error) with a checkpoint, recorded with the planned
+    configuration."""
+    from gsrl.sb3.checkpoint import list_checkpoints
+
+    record = run_dir / "spec.json"
+    if run_status(run_dir) == "finished" or (run_dir / "error.txt").exists() \
+            or not record.is_file() or not list_checkpoints(run_dir):
+        return False
+    recorded = json.loads(record.read_text()).get("config") or {}
+    return not config_differences(recorded, planned)
+
+
 def _spec_record(spec: RunSpec, config: dict[str, Any] | None, error: str) -> dict[str, Any]:
     return {"name": spec.name, "env": spec.env, "algo": spec.algo, "method": spec.method,
             "seed": spec.seed, "steps": spec.steps, "sets": list(spec.sets),
@@ -214,8 +229,12 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
         if spec.name in result.skipped:
             continue
         run_dir = runs_root / spec.name
+        planned = resolved[spec.name]
+        if backend == "local" and planned is not None and _resumable(run_dir, planned):
+            jobs.append(RunJob(spec.name, str(run_dir), planned, resume=True))
+            continue
         if run_dir.exists():
-            shutil.rmtree(run_dir)  # failed or unfinished: start afresh
+            shutil.rmtree(run_dir)  # failed, or unfinished without a checkpoint: start afresh
         run_dir.mkdir(parents=True)
         error = errors.get(spec.name, "")
         (run_dir / "spec.json").write_text(json.dumps(
