@@ -11,6 +11,7 @@ import pytest
 
 import gsrl.envs
 from gsrl.envs import LAYOUTS, PRESETS, EnvPreset, GridMazeEnv, PointMazeEnv, get_preset, make_env
+from gsrl.envs.presets import ROBOTICS_PRESETS, robotics_available
 
 EXPECTED_IDS = {
     f"{family}-{name}{suffix}"
@@ -18,6 +19,8 @@ EXPECTED_IDS = {
     for name in ("U", "S", "M", "L")
     for suffix in ("", "-Far")
 }
+# the MuJoCo tasks (tests/test_robotics_envs.py), registered only with the mujoco extra
+ROBOTICS_GYM_IDS = {p.gym_id for p in ROBOTICS_PRESETS.values()} if robotics_available() else set()
 
 
 def _gsrl_registered_ids() -> set[str]:
@@ -30,7 +33,7 @@ def _gsrl_registered_ids() -> set[str]:
 
 def test_registered_ids_are_exactly_the_presets() -> None:
     assert set(PRESETS) == EXPECTED_IDS
-    assert _gsrl_registered_ids() == EXPECTED_IDS
+    assert _gsrl_registered_ids() == EXPECTED_IDS | ROBOTICS_GYM_IDS
     for env_id, preset in PRESETS.items():
         assert isinstance(preset, EnvPreset) and preset.env_id == env_id
         spec = gym.spec(env_id)
@@ -45,7 +48,7 @@ def test_registration_is_idempotent() -> None:
         warnings.simplefilter("error")
         importlib.reload(gsrl.envs)
         gsrl.envs.register_envs()
-    assert _gsrl_registered_ids() == EXPECTED_IDS
+    assert _gsrl_registered_ids() == EXPECTED_IDS | ROBOTICS_GYM_IDS
 
 
 @pytest.mark.parametrize("env_id", sorted(EXPECTED_IDS))

@@ -64,13 +64,17 @@ def goal_bounds(env: gym.Env, goal_low: Sequence[float] | None = None,
 
     :raises ConfigError: no bounds given and the env's are infinite
     """
-    if goal_low is not None and goal_high is not None:
-        return np.asarray(goal_low, dtype=np.float64), np.asarray(goal_high, dtype=np.float64)
     space = env.observation_space
     if not isinstance(space, spaces.Dict) or "achieved_goal" not in space.spaces:
         raise ConfigError("the env is not a GoalEnv (no 'achieved_goal' in a Dict observation)")
     box = space.spaces["achieved_goal"]
     assert isinstance(box, spaces.Box)
+    if goal_low is not None and goal_high is not None:
+        low, high = np.asarray(goal_low, np.float64), np.asarray(goal_high, np.float64)
+        if low.shape != box.shape or high.shape != box.shape:
+            raise ConfigError(f"goal bounds of shape {low.shape} and {high.shape} for goals of "
+                              f"shape {box.shape}")
+        return low, high
     low, high = np.asarray(box.low, np.float64), np.asarray(box.high, np.float64)
     if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
         raise ConfigError("the env's achieved_goal space is unbounded; give the discretiser "
@@ -80,19 +84,25 @@ def goal_bounds(env: gym.Env, goal_low: Sequence[float] | None = None,
 
 def make_feed(config: TrainConfig, env: gym.Env, goal_low: Sequence[float] | None = None,
               goal_high: Sequence[float] | None = None, max_step: float | None = None,
-              exact_cells: bool = False) -> GraphFeed:
+              exact_cells: bool = False, bins: Sequence[int] = ()) -> GraphFeed:
     """The discretiser ``phi`` (K = ``gsrl.bins`` per dimension; one bin per cell for
     ``exact_cells``) and an empty transition graph with Def. 1's ``|A|``.
 
     :param max_step: largest per-axis goal change in one step (continuous ``|A|``)
+    :param bins: per-dimension K fixed by the env (0: ``gsrl.bins``); empty: none fixed
     """
     low, high = goal_bounds(env, goal_low, goal_high)
     if exact_cells:
-        bins: Any = np.rint(high - low).astype(np.int64)
+        k: Any = np.rint(high - low).astype(np.int64)
+    elif bins:
+        if len(bins) != len(low):
+            raise ConfigError(f"the env fixes K for {len(bins)} goal dimensions, its goals "
+                              f"have {len(low)}")
+        k = np.array([config.gsrl.bins if b == 0 else b for b in bins], dtype=np.int64)
     else:
-        bins = config.gsrl.bins
+        k = config.gsrl.bins
     try:
-        phi = UniformDiscretiser(low, high, bins)
+        phi = UniformDiscretiser(low, high, k)
     except ValueError as exc:
         raise ConfigError(f"discretiser: {exc}") from None
     if isinstance(env.action_space, spaces.Discrete):
@@ -113,7 +123,7 @@ def make_feed(config: TrainConfig, env: gym.Env, goal_low: Sequence[float] | Non
 def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
                goal_low: Sequence[float] | None = None,
                goal_high: Sequence[float] | None = None, max_step: float | None = None,
-               exact_cells: bool = False) -> Agent:
+               exact_cells: bool = False, bins: Sequence[int] = ()) -> Agent:
     """Build the agent of ``config.algo`` on a goal env: ``gsrl``, ``her``, or a baseline
     (``cher``: CHER's buffer; ``goalgan``, ``mega``: their goal proposers; ``map``: HER
     training and MAP's landmark planner on the evaluation env, and on the training env with
@@ -127,12 +137,13 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
         distance floor (``map.distance_floor``; no floor when None)
     :param exact_cells: one discretiser bin per unit cell (grid envs; GoalGAN's goals are
         then whole cells)
+    :param bins: per-dimension K fixed by the env, 0 = ``gsrl.bins`` (e.g. ``(0, 0, 2)``)
     """
     config.validate()
     base = env() if callable(env) and not isinstance(env, gym.Env) else env
     assert isinstance(base, gym.Env)
     want_graph = config.algo == "gsrl" or config.graph_stats
-    feed = make_feed(config, base, goal_low, goal_high, max_step, exact_cells) \
+    feed = make_feed(config, base, goal_low, goal_high, max_step, exact_cells, bins) \
         if want_graph else None
     proposer: GoalProposer
     buffer_class: type[HerReplayBuffer] = HerReplayBuffer

@@ -90,11 +90,13 @@ def eval_(
 
 @app.command()
 def envs() -> None:
-    """List the built-in environment ids, one line each."""
-    from gsrl.envs.presets import PRESETS
+    """List the built-in environment ids, one line each (the MuJoCo tasks with the mujoco extra;
+    `gsrl train --env` also takes any other Gymnasium-Robotics GoalEnv id, e.g. FetchReach-v4)."""
+    from gsrl.envs.presets import available_presets
 
-    width = max(len(k) for k in PRESETS)
-    for env_id, preset in PRESETS.items():
+    presets = available_presets()
+    width = max(len(k) for k in presets)
+    for env_id, preset in presets.items():
         typer.echo(f"{env_id:<{width}}  {preset.description}")
 
 

@@ -72,8 +72,9 @@ class GSRLConfig:
     n_groups: int = 3
     """N: number of groups (F.3: 3); 1 = NOGroup (the whole boundary)"""
     max_degree: int = 0
-    """|A| for continuous actions (Def. 1): 0 = 3^d (a cell and its 8 neighbours in 2-D);
-    -1 = every cell one step can reach, (2*ceil(max_step/bin_width)+1)^d"""
+    """|A| for continuous actions (Def. 1): 0 = the env preset's (3^d if it sets none: a cell
+    and its 8 neighbours in 2-D); -1 = every cell one step can reach,
+    (2*ceil(max_step/bin_width)+1)^d"""
     related_fraction: float = 1.0
     """share of each batch drawn from related episodes (Eq. 7): 1 = the paper, 0 = ALL"""
     related_anchor: str = "last"
@@ -261,6 +262,11 @@ class TrainConfig:
     """MEGA-only settings"""
     graph_stats: bool = True
     """log graph/nodes, graph/edges, graph/boundary for every algo (HER: a passive graph)"""
+    goal_low: tuple[float, ...] = ()
+    """lower goal-space bounds of the discretiser (and GoalGAN), one per goal dimension;
+    empty = the env preset's (needed for envs whose bounds gsrl cannot infer)"""
+    goal_high: tuple[float, ...] = ()
+    """upper goal-space bounds, with goal_low"""
 
     # --- evaluation and bookkeeping ---
     eval_freq: int = 5000
@@ -295,6 +301,13 @@ class TrainConfig:
         _check_range("random_action_prob", self.random_action_prob, low=0.0, high=1.0)
         if any(e < 1 for e in self.map_episodes):
             raise ConfigError(f"map_episodes={list(self.map_episodes)}: episodes are >= 1")
+        if len(self.goal_low) != len(self.goal_high):
+            raise ConfigError(f"goal_low={list(self.goal_low)} and goal_high="
+                              f"{list(self.goal_high)} need the same number of values")
+        if any(not (math.isfinite(lo) and math.isfinite(hi) and lo < hi)
+               for lo, hi in zip(self.goal_low, self.goal_high, strict=True)):
+            raise ConfigError(f"goal_low={list(self.goal_low)} must be < goal_high="
+                              f"{list(self.goal_high)} (finite) in every dimension")
         if not self.net_arch or any(n < 1 for n in self.net_arch):
             raise ConfigError(f"net_arch={list(self.net_arch)}: need one or more layer sizes >= 1")
         d = self.dqn

@@ -79,13 +79,38 @@ def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
     return path
 
 
-def build_agent(config: TrainConfig) -> Agent:
-    """The agent of ``config`` on its built-in env, with the env preset's discretiser bounds,
-    step size and cell mode."""
+def resolve_env_settings(config: TrainConfig) -> TrainConfig:
+    """``config`` with the env preset's ``|A|`` (``gsrl.max_degree=0``: the preset's), after
+    checking that the discretiser's goal bounds are known: the config's ``goal_low`` /
+    ``goal_high``, else the preset's (an env gsrl cannot infer them for has none).
+
+    :raises ConfigError: bounds needed (a graph, or GoalGAN) but unknown, or of the wrong size
+    """
     preset = get_preset(config.env)
-    return make_agent(lambda: make_env(config.env), config, goal_low=preset.goal_low,
-                      goal_high=preset.goal_high, max_step=preset.max_step,
-                      exact_cells=preset.exact_cells)
+    if config.goal_low and len(config.goal_low) != preset.goal_dim:
+        raise ConfigError(f"goal_low/goal_high have {len(config.goal_low)} values; the goals of "
+                          f"{config.env} have {preset.goal_dim}")
+    needs_bounds = config.algo in ("gsrl", "goalgan") or config.graph_stats
+    if needs_bounds and not (config.goal_low or preset.goal_low):
+        hint = "" if config.algo in ("gsrl", "goalgan") else " (or --set graph_stats=false)"
+        raise ConfigError(f"gsrl cannot infer the goal-space bounds of {config.env} for the "
+                          f"discretiser; give them: --set goal_low=... --set goal_high=... "
+                          f"({preset.goal_dim} numbers each){hint}")
+    if config.gsrl.max_degree == 0 and preset.max_degree != 0:
+        config = apply_overrides(config, {"gsrl": {"max_degree": preset.max_degree}})
+    return config
+
+
+def build_agent(config: TrainConfig) -> Agent:
+    """The agent of ``config`` on its env, with the discretiser bounds (the config's, else the
+    env preset's), per-dimension K, step size and cell mode of the env preset."""
+    preset = get_preset(config.env)
+    config = resolve_env_settings(config)
+    low = config.goal_low or preset.goal_low or None
+    high = config.goal_high or preset.goal_high or None
+    return make_agent(lambda: make_env(config.env), config, goal_low=low, goal_high=high,
+                      max_step=preset.max_step, exact_cells=preset.exact_cells,
+                      bins=preset.bins)
 
 
 def make_eval_env(config: TrainConfig, agent: Agent | None = None) -> DummyVecEnv:
@@ -123,6 +148,7 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     """
     config.validate()
     check_env_id(config.env)
+    config = resolve_env_settings(config)
     path = prepare_run_dir(run_dir, overwrite=overwrite)
     th.set_num_threads(config.threads)
 

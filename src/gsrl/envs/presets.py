@@ -6,6 +6,12 @@ Every registered gsrl id has one :class:`EnvPreset` in :data:`PRESETS`:
 - ``PointMaze-{U,S,M,L}-Far``: the far goal for training too (hard exploration);
 - ``GridMaze-{U,S,M,L}`` and ``GridMaze-{U,S,M,L}-Far``: the discrete twins.
 
+With the ``mujoco`` extra installed (:func:`robotics_available`), :data:`ROBOTICS_PRESETS` adds
+the paper's MuJoCo tasks (Sec. 4, F.1): ``AntMaze-U``, ``AntMaze-U-Far``, ``AntMaze-U-Obstacle``,
+``FetchPush``, ``FetchPush-Obstacle``; and :func:`get_preset` accepts any other registered
+Gymnasium-Robotics GoalEnv id (e.g. ``FetchReach-v4``), inferring its preset
+(:mod:`gsrl.envs.robotics.generic`).
+
 Episode lengths are the paper's (F.2): 200 steps for training, 500 for evaluation, for the
 point mazes **and** the grid mazes (a grid step moves at most one cell, like a point step, and
 the L grid maze's far goal is 126 steps away, so shorter episodes would make it unsolvable).
@@ -16,14 +22,25 @@ evaluation kwargs.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+import importlib.util
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
 
 from gsrl.envs.layouts import LAYOUTS
 
-__all__ = ["PRESETS", "EnvPreset", "get_preset", "make_env"]
+__all__ = [
+    "PRESETS",
+    "ROBOTICS_PRESETS",
+    "EnvPreset",
+    "available_presets",
+    "get_preset",
+    "make_env",
+    "robotics_available",
+]
 
 TRAIN_EPISODE_STEPS = 200
 EVAL_EPISODE_STEPS = 500
@@ -41,10 +58,28 @@ class EnvPreset:
     :param goal_low: lower goal-space bounds, for the GSRL discretiser.
     :param goal_high: upper goal-space bounds, for the GSRL discretiser.
     :param discrete_actions: whether the action space is ``Discrete`` (DQN backbone).
-    :param max_step: largest change of a goal coordinate in one step (per axis).
+    :param max_step: largest change of a goal coordinate in one step (per axis); ``None``:
+        unknown (``gsrl.max_degree=-1`` and MAP's distance floor need it).
     :param exact_cells: ``True`` when the goal space is a grid of integer cells and the
         bounds are chosen so that one discretiser bin per unit is exactly one cell
         (``goal_low = -0.5``, ``goal_high = W - 0.5``).
+    :param bins: per-dimension K fixed by the env, ``0`` = the run's ``gsrl.bins``; ``()``:
+        the run's K everywhere (e.g. ``(0, 0, 2)``: FetchPush's goal height is the table's, one
+        bin for a resting cube and one for a tipped one).
+    :param max_degree: ``|A|`` of Def. 1 for this env, used when the run's
+        ``gsrl.max_degree`` is 0; same meaning as that key (0: ``3^d``; -1: the cells one
+        step of ``max_step`` can reach, ``(2 ceil(max_step / bin width) + 1)`` per dimension).
+    :param goal_dim: goal-space dimension (0: ``len(goal_low)``).
+    :param entry_point: ``"module:Class"`` registered for this id (``""``: the env family's,
+        :data:`ENTRY_POINTS`).
+    :param kwargs: constructor kwargs registered for this id (with ``entry_point``).
+    :param gym_id: the id registered with Gymnasium (``""``: ``env_id``). The MuJoCo tasks
+        are registered as ``gsrl/<env_id>``: Gymnasium refuses an unversioned ``FetchPush``
+        next to the library's ``FetchPush-v1``..``-v4``.
+    :param generic: a Gymnasium-Robotics id gsrl did not write a preset for: its library
+        defaults, inferred at run time; :func:`make_env` adds
+        :class:`~gsrl.envs.robotics.generic.GoalEnvAdapter`. Goal bounds may be ``()``
+        (unknown: the run's config must give them).
     """
 
     env_id: str
@@ -55,8 +90,21 @@ class EnvPreset:
     goal_low: tuple[float, ...]
     goal_high: tuple[float, ...]
     discrete_actions: bool
-    max_step: float
+    max_step: float | None
     exact_cells: bool
+    bins: tuple[int, ...] = ()
+    max_degree: int = 0
+    goal_dim: int = 0
+    entry_point: str = ""
+    kwargs: Mapping[str, Any] = field(default_factory=dict)
+    gym_id: str = ""
+    generic: bool = False
+
+    def __post_init__(self) -> None:
+        if self.goal_dim == 0:
+            object.__setattr__(self, "goal_dim", len(self.goal_low))
+        if not self.gym_id:
+            object.__setattr__(self, "gym_id", self.env_id)
 
 
 def _build_presets() -> dict[str, EnvPreset]:
@@ -103,7 +151,111 @@ def _build_presets() -> dict[str, EnvPreset]:
 
 
 PRESETS: dict[str, EnvPreset] = _build_presets()
-"""All presets by env id."""
+"""The presets of the built-in numpy envs (always available) by env id."""
+
+_ANT = "gsrl.envs.robotics.ant_maze:AntMazeUEnv"
+_ANT_DOC = ("Gymnasium-Robotics ant (MuJoCo) in the U-maze, interior [-2,10]^2, success < 2.5; "
+            "test (0, 0) -> (0, 8)")
+_ANT_COMMON: dict[str, Any] = {
+    "train_episode_steps": TRAIN_EPISODE_STEPS,
+    "eval_episode_steps": EVAL_EPISODE_STEPS,
+    "eval_kwargs": {"goal_mode": "far", "start_mode": "fixed"},
+    "goal_low": (-2.0, -2.0),
+    "goal_high": (10.0, 10.0),
+    "discrete_actions": False,
+    # random actions move the torso at most 0.18 per 0.05 s step (measured); a fast trained
+    # gait (~6 m/s) 0.3. With K = 10, 20 or 30 bins of 1.2, 0.6 or 0.4: |A| = 3^2 = 9.
+    "max_step": 0.3,
+    "max_degree": -1,
+    "exact_cells": False,
+    "entry_point": _ANT,
+}
+_FETCH_COMMON: dict[str, Any] = {
+    "train_episode_steps": TRAIN_EPISODE_STEPS,
+    "eval_episode_steps": EVAL_EPISODE_STEPS,
+    "eval_kwargs": {},  # the task's own random goals (the paper evaluates the training task)
+    # the cube's sampling square (+-0.15 m around the gripper's start (1.3631, 0.7491)) plus
+    # 5 cm; height: two bins of 2 cm, the first centred on the resting cube (0.42489), the
+    # second for a tipped cube; K bins in x and y. What the generic Fetch rule infers.
+    "goal_low": (1.1631, 0.5491, 0.41489),
+    "goal_high": (1.5631, 0.9491, 0.45489),
+    "bins": (0, 0, 2),
+    "discrete_actions": False,
+    # the gripper moves at most 0.05 m per step; the pushed cube at most 0.03 (measured with
+    # ScriptedPusher). K = 20: 2 cm bins, (2 * 2 + 1)^2 * 2 = 50 cells.
+    "max_step": 0.03,
+    "max_degree": -1,
+    "exact_cells": False,
+}
+
+ROBOTICS_PRESETS: dict[str, EnvPreset] = {
+    "AntMaze-U": EnvPreset(
+        env_id="AntMaze-U", gym_id="gsrl/AntMaze-U",
+        description=f"{_ANT_DOC}; uniform starts and goals in training",
+        kwargs={"goal_mode": "uniform", "start_mode": "uniform"}, **_ANT_COMMON),
+    "AntMaze-U-Far": EnvPreset(
+        env_id="AntMaze-U-Far", gym_id="gsrl/AntMaze-U-Far",
+        description=f"{_ANT_DOC}; trains on the test task",
+        kwargs={"goal_mode": "far", "start_mode": "fixed"}, **_ANT_COMMON),
+    "AntMaze-U-Obstacle": EnvPreset(
+        env_id="AntMaze-U-Obstacle", gym_id="gsrl/AntMaze-U-Obstacle",
+        description=f"{_ANT_DOC}; a 1x1 block in the connecting corridor; uniform training",
+        kwargs={"goal_mode": "uniform", "start_mode": "uniform", "obstacle": True},
+        **_ANT_COMMON),
+    "FetchPush": EnvPreset(
+        env_id="FetchPush", gym_id="gsrl/FetchPush",
+        description="Gymnasium-Robotics FetchPush-v4 (MuJoCo): push a cube to a goal on the "
+                    "table, success < 0.05 m; test: the same task, 500 steps",
+        entry_point="gsrl.envs.robotics.fetch_push:FetchPushEnv", **_FETCH_COMMON),
+    "FetchPush-Obstacle": EnvPreset(
+        env_id="FetchPush-Obstacle", gym_id="gsrl/FetchPush-Obstacle",
+        description="FetchPush with a static wall on the table between the cube and the goal",
+        entry_point="gsrl.envs.robotics.fetch_push:FetchPushObstacleEnv", **_FETCH_COMMON),
+}
+"""The paper's MuJoCo tasks (``mujoco`` extra), by env id; registered only when
+:func:`robotics_available`."""
+
+
+def robotics_available() -> bool:
+    """Whether the ``mujoco`` extra (``gymnasium_robotics`` and ``mujoco``) is installed.
+
+    Checked without importing either (``importlib.util.find_spec``).
+    """
+    return all(importlib.util.find_spec(m) is not None for m in ("gymnasium_robotics", "mujoco"))
+
+
+def available_presets() -> dict[str, EnvPreset]:
+    """:data:`PRESETS`, plus :data:`ROBOTICS_PRESETS` when :func:`robotics_available`."""
+    if robotics_available():
+        return {**PRESETS, **ROBOTICS_PRESETS}
+    return dict(PRESETS)
+
+
+@functools.lru_cache(maxsize=64)
+def _generic_preset(env_id: str) -> EnvPreset:
+    """A preset for a registered Gymnasium-Robotics GoalEnv id (makes the env once).
+
+    :raises KeyError: not registered, not a GoalEnv, or it cannot be made
+    """
+    from gsrl.envs.robotics.generic import goal_env_summary
+
+    try:
+        info = goal_env_summary(env_id)
+    except KeyError:
+        raise
+    except Exception as exc:  # not a GoalEnv, or the library cannot make it here
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise KeyError(f"{env_id}: {first}") from None
+    steps = info["episode_steps"] or TRAIN_EPISODE_STEPS
+    bounds = "inferred goal bounds" if info["goal_low"] else "goal bounds unknown"
+    return EnvPreset(
+        env_id=env_id,
+        description=f"Gymnasium-Robotics {info['class_name']} as the library defines it "
+                    f"({steps} steps, {bounds})",
+        train_episode_steps=steps, eval_episode_steps=steps, eval_kwargs={},
+        goal_low=info["goal_low"], goal_high=info["goal_high"],
+        discrete_actions=info["discrete_actions"], max_step=None, exact_cells=False,
+        bins=info["bins"], goal_dim=info["goal_dim"], generic=True)
 
 ENTRY_POINTS: dict[str, str] = {
     "PointMaze": "gsrl.envs.point_maze:PointMazeEnv",
@@ -122,16 +274,32 @@ def registration_kwargs(env_id: str) -> dict[str, Any]:
 
 
 def get_preset(env_id: str) -> EnvPreset:
-    """The preset of a registered gsrl env id.
+    """The preset of an env id: a built-in one, one of the paper's MuJoCo tasks, or (with the
+    ``mujoco`` extra) one inferred for any other registered Gymnasium-Robotics GoalEnv id.
 
-    :param env_id: e.g. ``"PointMaze-U"``.
-    :raises KeyError: unknown id; the message lists the known ids.
+    :param env_id: e.g. ``"PointMaze-U"``, ``"FetchPush"``, ``"FetchReach-v4"``.
+    :raises KeyError: unknown id; the message lists the known ids (or why the id cannot be
+        used: the ``mujoco`` extra is missing, the env is not a GoalEnv, ...).
     """
-    try:
+    if env_id in PRESETS:
         return PRESETS[env_id]
-    except KeyError:
-        known = ", ".join(PRESETS)
-        raise KeyError(f"no gsrl preset for env id {env_id!r}; known ids: {known}") from None
+    env_id = env_id.removeprefix("gsrl/")  # the MuJoCo tasks' Gymnasium ids
+    available = robotics_available()
+    if env_id in ROBOTICS_PRESETS:
+        if available:
+            return ROBOTICS_PRESETS[env_id]
+        raise KeyError(f"{env_id} needs the mujoco extra (gymnasium-robotics and mujoco): "
+                       "pip install 'gsrl[mujoco]'")
+    if available:
+        try:
+            return _generic_preset(env_id)
+        except KeyError as exc:
+            if exc.args and exc.args[0] != env_id:  # registered, but unusable: say why
+                raise KeyError(f"no gsrl preset for env id {exc.args[0]}") from None
+    known = ", ".join(available_presets())
+    hint = ("any registered Gymnasium-Robotics GoalEnv id also works" if available else
+            "the mujoco extra adds the MuJoCo tasks and Gymnasium-Robotics ids")
+    raise KeyError(f"no gsrl preset for env id {env_id!r}; known ids: {known} ({hint})")
 
 
 def make_env(
@@ -144,7 +312,7 @@ def make_env(
     ``train_episode_steps``, and ``eval_kwargs`` is used only if ``evaluation``; ``kwargs``
     override both (including ``max_episode_steps``).
 
-    :param env_id: a key of :data:`PRESETS`.
+    :param env_id: an id :func:`get_preset` knows.
     :param evaluation: make the evaluation env (far goal, 500 steps).
     :param seed: if given, the env is reset once with ``seed`` and its action and observation
         spaces are seeded, so the following ``reset()`` calls are reproducible.
@@ -158,7 +326,11 @@ def make_env(
         "max_episode_steps",
         preset.eval_episode_steps if evaluation else preset.train_episode_steps,
     )
-    env = gym.make(env_id, max_episode_steps=steps, **make_kwargs)
+    env = gym.make(preset.gym_id, max_episode_steps=steps, **make_kwargs)
+    if preset.generic:  # get_preset has imported gymnasium_robotics: the id is registered
+        from gsrl.envs.robotics.generic import GoalEnvAdapter
+
+        env = GoalEnvAdapter(env)
     if seed is not None:
         env.reset(seed=seed)
         env.action_space.seed(seed)

@@ -5,6 +5,12 @@ Alg. 1 lines 5-10: at ``reset()`` the goal proposer chooses the episode's behavi
 ``is_success`` are recomputed for it with the env's own ``compute_reward``. The real target's
 success is kept in ``info["target_success"]`` for logging. Evaluation envs are never wrapped,
 so evaluation always sees the real target.
+
+Gymnasium-Robotics envs work too: their mazes report ``info["success"]`` rather than
+``is_success`` (read as the target's success), and an env that *terminates* when its own target
+is reached (the mazes with ``continuing_task=False``) has its ``compute_terminated`` re-asked
+for the behaviour goal, so reaching the real target does not end a behaviour-goal episode and
+reaching the behaviour goal ends it as the env would for its own goal.
 """
 
 from __future__ import annotations
@@ -22,18 +28,22 @@ def goal_success(env: gym.Env, achieved_goal: np.ndarray, goal: np.ndarray,
                  info: dict[str, Any]) -> float:
     """Success of ``achieved_goal`` for ``goal`` as the env defines it.
 
-    Uses the env's ``compute_success`` (gsrl envs) or ``_is_success`` (Gymnasium-Robotics
-    Fetch) when present; otherwise the sparse-reward convention ``reward == max reward``
-    is not knowable in general, so the env must provide one of the two.
+    Uses ``compute_success`` (gsrl envs, or a wrapper such as
+    :class:`~gsrl.envs.robotics.generic.GoalEnvAdapter` that adds it to a library env) or the
+    env's ``_is_success`` (Gymnasium-Robotics Fetch and hands) when present; otherwise the
+    sparse-reward convention ``reward == max reward`` is not knowable in general, so the env
+    must provide one of the two.
 
-    :param env: the (unwrapped) goal env
+    :param env: the goal env (wrappers are searched before the unwrapped env)
     :raises TypeError: the env has no way to judge success for another goal
     """
     base = env.unwrapped
-    for name in ("compute_success", "_is_success"):
-        fn = getattr(base, name, None)
-        if fn is not None:
-            return float(np.asarray(fn(achieved_goal, goal)).reshape(-1)[0])
+    try:
+        fn = env.get_wrapper_attr("compute_success")
+    except AttributeError:
+        fn = getattr(base, "_is_success", None)
+    if fn is not None:
+        return float(np.asarray(fn(achieved_goal, goal)).reshape(-1)[0])
     raise TypeError(f"{type(base).__name__} has no compute_success() or _is_success(): "
                     "gsrl cannot judge success for a behaviour goal")
 
@@ -69,14 +79,19 @@ class BehaviourGoalWrapper(gym.Wrapper):
         if self.feed is not None:
             self.feed.step(action, obs)
         info = dict(info)
-        info["target_success"] = float(info.get("is_success", 0.0))
+        info["target_success"] = float(info.get("is_success", info.get("success", 0.0)))
         if not self._same_goal:
             assert self.behaviour_goal is not None
+            base = self.env.unwrapped
             # r_t = compute_reward(ag_{t+1}, g_e): the reward the agent gets for g_e (Alg. 1 l.10)
-            reward = float(self.env.unwrapped.compute_reward(  # type: ignore[attr-defined]
+            reward = float(base.compute_reward(  # type: ignore[attr-defined]
                 obs["achieved_goal"], self.behaviour_goal, info))
             info["is_success"] = goal_success(self.env, obs["achieved_goal"],
                                               self.behaviour_goal, info)
+            compute_terminated = getattr(base, "compute_terminated", None)
+            if callable(compute_terminated):  # GoalEnv API: termination is a goal function
+                terminated = bool(compute_terminated(obs["achieved_goal"],
+                                                     self.behaviour_goal, info))
         if terminated or truncated:
             info["behaviour_goal"] = self.behaviour_goal
             info["target_goal"] = self.target_goal
