@@ -1,15 +1,19 @@
 # The two commands of the README:
 #   make train   - create .venv on first use, then train GSRL's default run on PointMaze-U
 #   make test    - create .venv on first use, then run the test suite (slow tests excluded)
-# Both are idempotent: the venv is rebuilt only when pyproject.toml changes.
+# Both are idempotent: the venv is rebuilt only when pyproject.toml changes (or EXTRAS does).
+# EXTRAS=dev,mujoco adds the MuJoCo tasks (AntMaze, FetchPush) and their tests:
+#   make test EXTRAS=dev,mujoco   (what CI runs, .ci/run)
 
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
-STAMP  := $(VENV)/.gsrl-installed
 # torch is pinned in the same pip call as the package: an unpinned torch pulls a CUDA build.
 TORCH  := torch==2.13.0
 EXTRAS ?= dev
+# one stamp per extras set, so `make test EXTRAS=dev,mujoco` installs the extra into an
+# existing venv instead of silently skipping the MuJoCo tests
+STAMP  := $(VENV)/.gsrl-installed-$(EXTRAS)
 ARGS   ?=
 
 .PHONY: setup train test test-slow lint bench clean-venv

@@ -199,7 +199,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
         return list(self._rects)
 
     def is_free(self, point: np.ndarray | tuple[float, float], clearance: float = 0.0) -> bool:
-        """Whether ``point`` lies in the interior at least ``clearance`` from every wall.
+        """Whether ``point`` lies in the interior at least ``clearance`` from every wall (walls
+        are closed: a point on a wall's face, or on the seam of two wall cells, is not free).
 
         :param point: ``(x, y)`` in the paper frame.
         :param clearance: distance to keep from walls, the obstacle and the interior's border.
@@ -207,9 +208,9 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
         x, y = float(point[0]), float(point[1])
         x0, y0, x1, y1 = INTERIOR
         c = clearance
-        if not (x0 + c <= x <= x1 - c and y0 + c <= y <= y1 - c):
+        if not (x0 + c < x < x1 - c and y0 + c < y < y1 - c):
             return False
-        return all(not (r[0] - c < x < r[2] + c and r[1] - c < y < r[3] + c)
+        return all(not (r[0] - c <= x <= r[2] + c and r[1] - c <= y <= r[3] + c)
                    for r in self._rects)
 
     def _sample_free(self, clearance: float) -> np.ndarray:

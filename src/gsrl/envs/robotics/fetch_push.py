@@ -73,7 +73,7 @@ class FetchPushEnv(MujocoFetchPushEnv):
     The library's task: push a 5 cm cube on a table to a goal with the 7-DoF Fetch arm, gripper
     locked closed. Everything (physics, observation, actions, goal sampling, reward) is the
     library's; this subclass adds :meth:`compute_success` (used to judge behaviour goals),
-    ``info["is_success"]`` at reset too, and reset options.
+    ``info["is_success"]`` at reset too, reset options, and returns rewards as ``float``.
 
     ## Action Space
 
@@ -131,6 +131,13 @@ class FetchPushEnv(MujocoFetchPushEnv):
         info = dict(info)
         info["is_success"] = self.compute_success(obs["achieved_goal"], obs["desired_goal"])
         return obs, info
+
+    def step(self, action: np.ndarray
+             ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """The library's step, with the reward as a Python ``float`` (the library returns a
+        numpy ``float32``, which SB3's env checker rejects); the value is unchanged."""
+        obs, reward, terminated, truncated, info = super().step(action)
+        return obs, float(reward), terminated, truncated, info
 
     def _sample_object_xy(self) -> np.ndarray | None:
         """The cube's initial ``(x, y)``; ``None`` keeps the library's sample."""
