@@ -2,13 +2,17 @@
 
 Usage::
 
-    python benchmarks/throughput.py                      # all built-in envs, her, 1 thread
+    python benchmarks/throughput.py                      # every available env, her, 1 thread
     python benchmarks/throughput.py --envs PointMaze-U --train-steps 6000 --threads 1,2
+    python benchmarks/throughput.py --envs FetchPush,AntMaze-U --train-envs FetchPush \\
+        --algos her,gsrl                                 # the MuJoCo tasks (mujoco extra)
 
-Raw: random actions, auto-reset, no agent. Training: ``gsrl.train.train`` end to end
-(collection + 50 gradient steps per episode + evaluations disabled), reported as env steps per
-wall-clock second after the random warm-up. Numbers go to stdout as a markdown table and,
-with ``--json FILE``, to a JSON file so later work can compare against them.
+Raw: random actions, auto-reset, no agent (``--envs``: default every id of ``gsrl envs``; any
+Gymnasium-Robotics id such as ``FetchReach-v4`` works too). Training: ``gsrl.train.train`` end
+to end (collection + 50 gradient steps per episode, evaluations disabled), reported as env steps
+per wall-clock second, warm-up included (``--train-envs``: default the U-mazes plus, with the
+mujoco extra, AntMaze-U and FetchPush). Numbers go to stdout as a markdown table and, with
+``--json FILE``, to a JSON file so later work can compare against them.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ import time
 from pathlib import Path
 
 from gsrl.config import apply_overrides, build_config
-from gsrl.envs.presets import PRESETS, make_env
+from gsrl.envs.presets import available_presets, make_env, robotics_available
 from gsrl.train import train
 
 
@@ -35,7 +39,9 @@ def raw_steps_per_second(env_id: str, steps: int, seed: int = 0) -> float:
         _obs, _r, terminated, truncated, _info = env.step(a)
         if terminated or truncated:
             env.reset()
-    return steps / (time.perf_counter() - start)
+    seconds = time.perf_counter() - start
+    env.close()
+    return steps / seconds
 
 
 def train_steps_per_second(env_id: str, algo: str, steps: int, threads: int,
@@ -50,12 +56,15 @@ def train_steps_per_second(env_id: str, algo: str, steps: int, threads: int,
 
 
 def main() -> None:
+    train_default = "PointMaze-U,GridMaze-U" + (",AntMaze-U,FetchPush"
+                                                if robotics_available() else "")
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", default=",".join(PRESETS), help="comma-separated env ids")
+    parser.add_argument("--envs", default=",".join(available_presets()),
+                        help="comma-separated env ids for the raw measurement")
     parser.add_argument("--algos", default="her", help="comma-separated algos for training")
     parser.add_argument("--raw-steps", type=int, default=20_000)
     parser.add_argument("--train-steps", type=int, default=6_000)
-    parser.add_argument("--train-envs", default="PointMaze-U,GridMaze-U",
+    parser.add_argument("--train-envs", default=train_default,
                         help="envs for the (slow) training measurement; 'none' to skip")
     parser.add_argument("--threads", default="1", help="comma-separated torch thread counts")
     parser.add_argument("--json", type=Path, default=None)
