@@ -264,8 +264,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
         return obs
 
     # ------------------------------------------------------------------ gym API
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None,
-              **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Start an episode (see Starting State).
 
         :param seed: seeds ``self.np_random``.
