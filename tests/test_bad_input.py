@@ -84,6 +84,7 @@ CROSS = {"goalgan.r_min", "goalgan.r_max", "map.n_landmarks", "map.initial_sampl
          "mega.cutoff_low", "mega.cutoff_high"}
 LAYERS = {"net_arch", "goalgan.generator_layers", "goalgan.discriminator_layers"}  # >= 1 each
 EPISODE_LISTS = {"map_episodes"}  # items >= 1, may be empty
+BOUNDS = {"goal_low", "goal_high"}  # finite, paired, low < high per dimension; may be empty
 CHOICES = {
     "algo": ("her", "gsrl", "cher", "goalgan", "map", "mega"),
     "backbone": ("auto", "ddpg", "td3", "sac", "dqn"),
@@ -114,7 +115,7 @@ def leaf_type(key: str) -> Any:
 
 def test_every_config_key_has_a_stated_rule() -> None:
     """A new config field must get a range (or choice list) here and in validate()."""
-    stated = set(RANGES) | LAYERS | EPISODE_LISTS | set(CHOICES) | BOOLS | FREE_TEXT
+    stated = set(RANGES) | LAYERS | EPISODE_LISTS | BOUNDS | set(CHOICES) | BOOLS | FREE_TEXT
     assert set(KEYS) == stated, (set(KEYS) - stated, stated - set(KEYS))
 
 
@@ -232,6 +233,10 @@ def bad_text(key: str, tp: Any) -> st.SearchStrategy[str]:
                          non_integer.map(repr))
     if key in EPISODE_LISTS:
         return st.one_of(words, st.just("10,0"), st.just("-1"), non_integer.map(repr))
+    if key in BOUNDS:  # the other bound stays empty: any non-empty value is unpaired
+        return st.one_of(words, non_finite_text, st.just("1,abc"), st.just("0,nan"),
+                         st.lists(st.floats(-1e6, 1e6), min_size=1, max_size=3).map(
+                             lambda xs: ",".join(map(repr, xs))))
     if tp is int:
         return st.one_of(words, non_finite_text, non_integer.map(repr), st.just(""),
                          out_of_range(key).map(str))
@@ -249,6 +254,11 @@ def bad_object(key: str, tp: Any) -> st.SearchStrategy[Any]:
                                                      and not s.startswith("cuda:")))
     if tp is bool:
         return st.one_of(common, st.integers(), words, st.floats())
+    if key in BOUNDS:
+        items = st.one_of(words, non_finite, st.none(), st.booleans())
+        return st.one_of(st.lists(items, min_size=1, max_size=3).map(lambda xs: [*xs, 1.0]),
+                         words, st.dictionaries(st.just("a"), st.integers(), min_size=1),
+                         st.lists(st.floats(-1e6, 1e6), min_size=1, max_size=3))
     if key in LAYERS or key in EPISODE_LISTS:
         items = st.one_of(st.integers(max_value=0), non_integer, st.booleans(), words,
                           st.lists(st.integers(), min_size=1, max_size=2))
@@ -265,13 +275,18 @@ def bad_object(key: str, tp: Any) -> st.SearchStrategy[Any]:
 BAD_VALUE_KEYS = [k for k in KEYS if k not in FREE_TEXT]
 
 
+def names_key(message: str, key: str) -> bool:
+    """The message starts with the bad key (an unpaired bound may name both bounds)."""
+    return message.startswith(f"{key}=") or (key in BOUNDS and message.startswith("goal_low="))
+
+
 @FAST
 @given(data=st.data())
 def test_bad_set_values_are_one_line_errors_naming_the_key(data: st.DataObject) -> None:
     key = data.draw(st.sampled_from(BAD_VALUE_KEYS))
     value = data.draw(bad_text(key, leaf_type(key)))
     message = error_of(via_set, key, value)
-    assert message.startswith(f"{key}="), message
+    assert names_key(message, key), message
     assert any(w in message for w in ("must be", "allowed", "need ", "are >=")), message
 
 
@@ -284,7 +299,7 @@ def test_bad_yaml_and_python_values_are_one_line_errors(data: st.DataObject,
     channel = data.draw(st.sampled_from(["yaml", "python"]))
     message = (error_of(via_yaml, key, value, yaml_file) if channel == "yaml"
                else error_of(via_python, key, value))
-    assert message.startswith(f"{key}="), message
+    assert names_key(message, key), message
     assert any(w in message for w in ("must be", "allowed", "need ", "are >=")), message
 
 
@@ -334,6 +349,11 @@ def test_boundary_values_are_accepted(sets: list[str]) -> None:
     (["map.n_landmarks=501"], "map.n_landmarks=501 must be <= map.initial_samples=500"),
     (["learning_rate=nan"], "learning_rate='nan' must be a finite number"),
     (["gsrl.related_fraction=inf"], "gsrl.related_fraction='inf' must be a finite number"),
+    (["goal_low=0,0", "goal_high=1"], "goal_low=[0.0, 0.0] and goal_high=[1.0] need the same "
+                                      "number of values"),
+    (["goal_low=0,2", "goal_high=1,2"], "goal_low=[0.0, 2.0] must be < goal_high=[1.0, 2.0] "
+                                        "(finite) in every dimension"),
+    (["goal_low=0,-inf", "goal_high=1,2"], "goal_low='-inf' must be a finite number"),
 ])
 def test_checks_added_for_issue_7(sets: list[str], needle: str) -> None:
     assert error_of(build_config, None, sets) == needle

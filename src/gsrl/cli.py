@@ -9,9 +9,10 @@ others go on; ``compare`` then exits with code 1.
 
 from __future__ import annotations
 
+import importlib
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -119,11 +120,13 @@ def eval_(
 
 @app.command()
 def envs() -> None:
-    """List the built-in environment ids, one line each."""
-    from gsrl.envs.presets import PRESETS
+    """List the built-in environment ids, one line each (the MuJoCo tasks with the mujoco extra;
+    `gsrl train --env` also takes any other Gymnasium-Robotics GoalEnv id, e.g. FetchReach-v4)."""
+    from gsrl.envs.presets import available_presets
 
-    width = max(len(k) for k in PRESETS)
-    for env_id, preset in PRESETS.items():
+    presets = available_presets()
+    width = max(len(k) for k in presets)
+    for env_id, preset in presets.items():
         typer.echo(f"{env_id:<{width}}  {preset.description}")
 
 
@@ -260,15 +263,22 @@ def map_(
         typer.echo(str(path))
 
 
+def _usage_error_class() -> Any:
+    """click's UsageError: vendored by newer typer (``typer._click``), else click's own."""
+    for module in ("typer._click.exceptions", "click.exceptions"):
+        try:
+            return importlib.import_module(module).UsageError
+        except ImportError:  # pragma: no cover - depends on the typer release
+            continue
+    raise ImportError("neither typer._click nor click provides UsageError")  # pragma: no cover
+
+
 def main() -> None:
     """Console entry point: usage errors (bad flag, bad option value) are one line, exit 2."""
-    try:  # newer typer vendors click
-        from typer._click.exceptions import UsageError
-    except ImportError:  # pragma: no cover - typer that depends on click
-        from click.exceptions import UsageError  # type: ignore[assignment]
+    usage_error = _usage_error_class()
     try:
         code = app(standalone_mode=False)
-    except UsageError as exc:
+    except usage_error as exc:
         message = " ".join(exc.format_message().split())
         if message:  # empty for a bare `gsrl`, whose help is already printed
             where = exc.ctx.command_path if exc.ctx is not None else "gsrl"

@@ -92,6 +92,11 @@ def _set_global_rngs(rngs: dict[str, Any]) -> None:
     th.set_rng_state(rngs["torch"])
 
 
+
+def _plain_rows(rows: list[Any]) -> list[list[Any]]:
+    """Evaluation rows (one list per evaluation) as JSON-ready Python numbers."""
+    return [np.asarray(row).tolist() for row in rows]
+
 class _Parts:
     """The objects of one run a checkpoint covers."""
 
@@ -118,10 +123,12 @@ class _Parts:
         for name, cb in self.callbacks.items():
             entry: dict[str, Any] = {"n_calls": cb.n_calls}
             if isinstance(cb, EvalCallback):
-                entry.update(results=cb.evaluations_results,
-                             timesteps=cb.evaluations_timesteps,
-                             length=cb.evaluations_length,
-                             successes=cb.evaluations_successes,
+                # rows as plain Python numbers (library envs report numpy scalars, e.g.
+                # FetchPush's float32 is_success, which JSON cannot hold)
+                entry.update(results=_plain_rows(cb.evaluations_results),
+                             timesteps=[int(t) for t in cb.evaluations_timesteps],
+                             length=_plain_rows(cb.evaluations_length),
+                             successes=_plain_rows(cb.evaluations_successes),
                              best=float(cb.best_mean_reward), last=float(cb.last_mean_reward))
             elif isinstance(cb, (EpisodeStatsCallback, MapSnapshotCallback)):
                 entry["episodes"] = cb.episodes
