@@ -255,15 +255,22 @@ def test_reproduce_lists_its_presets_through_the_entry_point() -> None:
     p = subprocess.run([*GSRL, "reproduce", "--list"], capture_output=True, text=True,
                        timeout=120, env={**os.environ, "PYTHONWARNINGS": "ignore"})
     assert p.returncode == 0, p.stderr
-    for name in ("fig6a", "fig6e", "fig6g", "table1", "fig6h", "related", "f5"):
+    for name in ("fig6a", "fig6b", "fig6c", "fig6d", "fig6e", "fig6f", "fig6g", "table1",
+                 "fig6h", "related", "f5"):
         assert name in p.stdout
 
 
-@pytest.mark.parametrize("name", ["fig6a", "fig6e", "fig6g", "table1", "fig6h", "related",
-                                  "f5"])
+ROBOT_PRESETS = {"fig6b", "fig6c", "fig6d", "fig6f"}
+
+
+@pytest.mark.parametrize("name", ["fig6a", "fig6b", "fig6c", "fig6d", "fig6e", "fig6f",
+                                  "fig6g", "table1", "fig6h", "related", "f5"])
 def test_every_reproduce_preset_plans_valid_runs(name: str) -> None:
+    from gsrl.envs.presets import robotics_available
     from gsrl.experiments.presets import REPRODUCE
 
+    if name in ROBOT_PRESETS and not robotics_available():
+        pytest.skip("the MuJoCo presets need the mujoco extra")
     preset = REPRODUCE[name]
     per_algo = parse_algo_sets(list(preset.algo_sets), list(preset.algos))
     for full in (False, True):

@@ -186,8 +186,8 @@ def compare(
 
 @app.command()
 def reproduce(
-    name: Annotated[str | None, typer.Argument(help="experiment: fig6a, fig6e, fig6g, table1, "
-                                               "fig6h, related, f5")] = None,
+    name: Annotated[str | None, typer.Argument(help="experiment: fig6a-h, table1, related, f5 "
+                                               "(--list)")] = None,
     full: Annotated[bool, typer.Option(help="the paper's budgets and 10 seeds")] = False,
     out: Annotated[Path | None, typer.Option(help="sweep directory (default: "
                                              "runs/reproduce/NAME[-full])")] = None,

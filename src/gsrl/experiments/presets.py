@@ -7,7 +7,8 @@ workers: measured there, a run costs 4.5 ms per env step with the machine to its
 ranges in each preset's ``budget`` line; ``--full`` uses
 :attr:`ReproducePreset.full_steps`, 10 seeds and 100 evaluation episodes per point (App. F.2:
 "estimated by 10^2 samples"). The paper does not state the x-axis budgets of Fig. 6 in its
-text; the full budgets are ours (100k env steps on the U-maze, more for the larger mazes).
+text; the full budgets are ours (100k env steps on the U-maze, more for the larger mazes, 1M on
+the MuJoCo tasks, which need the ``mujoco`` extra).
 
 Variants are algorithm labels with per-label overrides (``gsrl[NEIGH3]`` with
 ``gsrl.variant=NEIGH3``), the same general mechanism as ``gsrl compare --set-algo``.
@@ -61,6 +62,12 @@ class ReproducePreset:
 
 
 _EVAL = ("eval_freq=2500",)  # 12 points on a 30k curve (the config default is 5000)
+_BASELINES = ("gsrl", "her", "cher", "goalgan", "map")  # Fig. 6's methods
+_ROBOT_NOTE = ("the default budget is a smoke-scale run of the whole pipeline on a MuJoCo "
+               "task, far from the paper's asymptotes; --full is 10 seeds x 1M steps with "
+               "100 evaluation episodes every 25k steps: about 3 days per figure on a 2-core "
+               "machine (measured rates in docs/experiments.md), a job for --backend ray",)
+_ROBOT_FULL = ("eval_episodes=100", "eval_freq=25000")  # 500-step evaluation episodes
 
 _GROUPS = ("NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3")
 _DISCRETE = ("DISCRETE10", "DISCRETE20", "DISCRETE30")
@@ -79,15 +86,40 @@ _RELATED_LABELS, _RELATED_SETS = _variants(_RELATED)
 REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
     ReproducePreset(
         name="fig6a", what="Fig. 6(a): Maze (PointMaze-U), GSRL vs the baselines",
-        envs=("PointMaze-U",), algos=("gsrl", "her", "cher", "goalgan", "map"), sets=_EVAL,
+        envs=("PointMaze-U",), algos=_BASELINES, sets=_EVAL,
         steps=30_000, seeds=3,
         budget="5 algos x 3 seeds x 30k steps = 450k env steps: 17-26 min (measured 34 min "
                "while the machine was shared)"),
+    ReproducePreset(
+        name="fig6b", what="Fig. 6(b): AntMaze (AntMaze-U), GSRL vs the baselines",
+        envs=("AntMaze-U",), algos=_BASELINES, sets=("eval_freq=5000",), steps=20_000,
+        seeds=2, full_steps=1_000_000, full_sets=_ROBOT_FULL, notes=_ROBOT_NOTE,
+        budget="5 algos x 2 seeds x 20k steps = 200k env steps: ~12 min (estimated "
+               "from the measured AntMaze rates)"),
+    ReproducePreset(
+        name="fig6c", what="Fig. 6(c): FetchPush, GSRL vs the baselines",
+        envs=("FetchPush",), algos=_BASELINES, sets=("eval_freq=5000",), steps=20_000,
+        seeds=2, full_steps=1_000_000, full_sets=_ROBOT_FULL, notes=_ROBOT_NOTE,
+        budget="5 algos x 2 seeds x 20k steps = 200k env steps: ~14 min (FetchPush "
+               "measured 8 ms per env step with evaluations, 2 runs at a time)"),
+    ReproducePreset(
+        name="fig6d", what="Fig. 6(d): FetchPush with obstacle, GSRL vs the baselines",
+        envs=("FetchPush-Obstacle",), algos=_BASELINES, sets=("eval_freq=5000",),
+        steps=20_000, seeds=2, full_steps=1_000_000, full_sets=_ROBOT_FULL, notes=_ROBOT_NOTE,
+        budget="5 algos x 2 seeds x 20k steps = 200k env steps: ~14 min (FetchPush "
+               "measured 8 ms per env step with evaluations, 2 runs at a time)"),
     ReproducePreset(
         name="fig6e", what="Fig. 6(e): maze sizes SMALL / MEDIUM / LARGE, GSRL vs HER",
         envs=("PointMaze-S", "PointMaze-M", "PointMaze-L"), algos=("gsrl", "her"),
         sets=_EVAL, steps=30_000, seeds=3, full_steps=200_000,
         budget="3 envs x 2 algos x 3 seeds x 30k steps = 540k env steps: 20-32 min"),
+    ReproducePreset(
+        name="fig6f", what="Fig. 6(f): AntMaze with obstacle (AntMaze-U-Obstacle), GSRL vs "
+                           "the baselines",
+        envs=("AntMaze-U-Obstacle",), algos=_BASELINES, sets=("eval_freq=5000",),
+        steps=20_000, seeds=2, full_steps=1_000_000, full_sets=_ROBOT_FULL, notes=_ROBOT_NOTE,
+        budget="5 algos x 2 seeds x 20k steps = 200k env steps: ~12 min (estimated "
+               "from the measured AntMaze rates)"),
     ReproducePreset(
         name="fig6g", what="Fig. 6(g): group division NOGroup, UNCERT2/3/4, NEIGH3",
         envs=("PointMaze-U",), algos=_GROUP_LABELS, algo_sets=_GROUP_SETS, sets=_EVAL,
