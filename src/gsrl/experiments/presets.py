@@ -69,6 +69,18 @@ _ROBOT_NOTE = ("the default budget is a smoke-scale run of the whole pipeline on
                "machine (measured rates in docs/experiments.md), a job for --backend ray",)
 _ROBOT_FULL = ("eval_episodes=100", "eval_freq=25000")  # 500-step evaluation episodes
 
+
+def _robotic(name: str, what: str, env: str, budget: str) -> ReproducePreset:
+    """A Fig. 6 panel on a MuJoCo task: the five methods, smoke-scale default, 1M-step --full."""
+    return ReproducePreset(
+        name=name, what=what, envs=(env,), algos=_BASELINES, sets=("eval_freq=5000",),
+        steps=20_000, seeds=2, full_steps=1_000_000, full_sets=_ROBOT_FULL, notes=_ROBOT_NOTE,
+        budget=f"5 algos x 2 seeds x 20k steps = 200k env steps: {budget}")
+
+
+_ANT_BUDGET = "~12 min (estimated from the measured AntMaze rates)"
+_FETCH_BUDGET = "~14 min (FetchPush measured 8 ms per env step with evaluations, 2 runs at a time)"
+
 _GROUPS = ("NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3")
 _DISCRETE = ("DISCRETE10", "DISCRETE20", "DISCRETE30")
 _RELATED = ("ALL", "RELATED")
@@ -90,36 +102,19 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         steps=30_000, seeds=3,
         budget="5 algos x 3 seeds x 30k steps = 450k env steps: 17-26 min (measured 34 min "
                "while the machine was shared)"),
-    ReproducePreset(
-        name="fig6b", what="Fig. 6(b): AntMaze (AntMaze-U), GSRL vs the baselines",
-        envs=("AntMaze-U",), algos=_BASELINES, sets=("eval_freq=5000",), steps=20_000,
-        seeds=2, full_steps=1_000_000, full_sets=_ROBOT_FULL, notes=_ROBOT_NOTE,
-        budget="5 algos x 2 seeds x 20k steps = 200k env steps: ~12 min (estimated "
-               "from the measured AntMaze rates)"),
-    ReproducePreset(
-        name="fig6c", what="Fig. 6(c): FetchPush, GSRL vs the baselines",
-        envs=("FetchPush",), algos=_BASELINES, sets=("eval_freq=5000",), steps=20_000,
-        seeds=2, full_steps=1_000_000, full_sets=_ROBOT_FULL, notes=_ROBOT_NOTE,
-        budget="5 algos x 2 seeds x 20k steps = 200k env steps: ~14 min (FetchPush "
-               "measured 8 ms per env step with evaluations, 2 runs at a time)"),
-    ReproducePreset(
-        name="fig6d", what="Fig. 6(d): FetchPush with obstacle, GSRL vs the baselines",
-        envs=("FetchPush-Obstacle",), algos=_BASELINES, sets=("eval_freq=5000",),
-        steps=20_000, seeds=2, full_steps=1_000_000, full_sets=_ROBOT_FULL, notes=_ROBOT_NOTE,
-        budget="5 algos x 2 seeds x 20k steps = 200k env steps: ~14 min (FetchPush "
-               "measured 8 ms per env step with evaluations, 2 runs at a time)"),
+    _robotic("fig6b", "Fig. 6(b): AntMaze (AntMaze-U), GSRL vs the baselines", "AntMaze-U",
+             _ANT_BUDGET),
+    _robotic("fig6c", "Fig. 6(c): FetchPush, GSRL vs the baselines", "FetchPush",
+             _FETCH_BUDGET),
+    _robotic("fig6d", "Fig. 6(d): FetchPush with obstacle, GSRL vs the baselines",
+             "FetchPush-Obstacle", _FETCH_BUDGET),
     ReproducePreset(
         name="fig6e", what="Fig. 6(e): maze sizes SMALL / MEDIUM / LARGE, GSRL vs HER",
         envs=("PointMaze-S", "PointMaze-M", "PointMaze-L"), algos=("gsrl", "her"),
         sets=_EVAL, steps=30_000, seeds=3, full_steps=200_000,
         budget="3 envs x 2 algos x 3 seeds x 30k steps = 540k env steps: 20-32 min"),
-    ReproducePreset(
-        name="fig6f", what="Fig. 6(f): AntMaze with obstacle (AntMaze-U-Obstacle), GSRL vs "
-                           "the baselines",
-        envs=("AntMaze-U-Obstacle",), algos=_BASELINES, sets=("eval_freq=5000",),
-        steps=20_000, seeds=2, full_steps=1_000_000, full_sets=_ROBOT_FULL, notes=_ROBOT_NOTE,
-        budget="5 algos x 2 seeds x 20k steps = 200k env steps: ~12 min (estimated "
-               "from the measured AntMaze rates)"),
+    _robotic("fig6f", "Fig. 6(f): AntMaze with obstacle (AntMaze-U-Obstacle), GSRL vs the "
+             "baselines", "AntMaze-U-Obstacle", _ANT_BUDGET),
     ReproducePreset(
         name="fig6g", what="Fig. 6(g): group division NOGroup, UNCERT2/3/4, NEIGH3",
         envs=("PointMaze-U",), algos=_GROUP_LABELS, algo_sets=_GROUP_SETS, sets=_EVAL,
