@@ -193,11 +193,20 @@ def _assert_continued(run: Path, before: list[tuple[str, ...]], saved: int, targ
     after = _raw_rows(run)
     steps = _timesteps(run)
     kept = [r for r, s in zip(before, _steps_of(before, run), strict=True) if s <= saved]
-    assert [tuple(x.rstrip(",") for x in r) for r in after[:len(kept)]] == \
-        [tuple(x.rstrip(",") for x in r) for r in kept]
+    # columns first logged after the resume pad the older rows with empty fields (SB3's CSV
+    # writer rewrites the file with the wider header, as in an uninterrupted run)
+    assert [_trimmed(r) for r in after[:len(kept)]] == [_trimmed(r) for r in kept]
     assert len(after) == len(set(after)) and len(after) > len(kept)
     assert steps == sorted(steps) and steps[-1] <= target
     assert json.loads((run / "summary.json").read_text())["total_timesteps"] == target
+
+
+def _trimmed(row: tuple[str | None, ...]) -> tuple[str, ...]:
+    """A csv row without its trailing empty fields."""
+    values = [x or "" for x in row]
+    while values and values[-1] == "":
+        values.pop()
+    return tuple(values)
 
 
 def _steps_of(raw: list[tuple[str, ...]], run: Path) -> list[int]:
