@@ -21,6 +21,7 @@ import torch as th
 from gsrl.config import ConfigError, TrainConfig
 from gsrl.sb3.checkpoint import list_checkpoints, load_checkpoint
 from gsrl.train import train
+from resume_helpers import crash_after_first_checkpoint, logged_rows
 
 COMBOS = [("gsrl", "PointMaze-U"), ("her", "PointMaze-U"), ("gsrl", "GridMaze-U"),
           ("her", "GridMaze-U")]
@@ -34,13 +35,6 @@ def tiny(algo: str, env: str, seed: int = 0, **extra: Any) -> TrainConfig:
         checkpoint_every=600, checkpoint_keep=3, progress_bar=False, threads=1)
     fields.update(extra)
     return TrainConfig(**fields)
-
-
-def rows(run: Path) -> list[dict[str, str]]:
-    """progress.csv without the wall-clock columns."""
-    with (run / "progress.csv").open() as f:
-        return [{k: v for k, v in r.items() if not k.startswith("time/")}
-                for r in csv.DictReader(f)]
 
 
 _RUNS: dict[tuple[str, str, int], Path] = {}
@@ -67,9 +61,9 @@ def test_same_seed_same_run_different_seed_differs(runs: Any, tmp_path: Path, al
     first = runs(algo, env)
     again = tmp_path / "again"
     train(tiny(algo, env), again, echo=False)
-    assert rows(first) == rows(again)
-    other = rows(runs(algo, env, seed=1))
-    assert len(other) == len(rows(first)) and other != rows(first)
+    assert logged_rows(first) == logged_rows(again)
+    other = logged_rows(runs(algo, env, seed=1))
+    assert len(other) == len(logged_rows(first)) and other != logged_rows(first)
 
 
 def _model_params(ckpt_dir: Path) -> dict[str, Any]:
@@ -87,12 +81,9 @@ def test_resumed_run_matches_the_uninterrupted_one(runs: Any, tmp_path: Path, al
     assert steps == [800, 1400, STEPS]   # due at 600 / 1200: written at the next episode end
     # "crash" after step 800: keep only the first checkpoint and the logs written since
     crashed = tmp_path / "crashed"
-    shutil.copytree(full, crashed)
-    for later in list_checkpoints(crashed)[1:]:
-        shutil.rmtree(later)
-    (crashed / "summary.json").unlink()
+    crash_after_first_checkpoint(full, crashed)
     train(tiny(algo, env), crashed, echo=False, resume=True)
-    assert rows(crashed) == rows(full)   # no duplicated or missing rows, same values
+    assert logged_rows(crashed) == logged_rows(full)   # no duplicated or missing rows, same values
     a, b = np.load(full / "evaluations.npz"), np.load(crashed / "evaluations.npz")
     for key in a.files:
         np.testing.assert_array_equal(a[key], b[key])

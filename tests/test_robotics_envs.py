@@ -475,9 +475,8 @@ def test_cli_trains_on_a_gymnasium_robotics_id(tmp_path: Path) -> None:
 def test_resumed_robotic_run_matches_the_uninterrupted_one(env_id: str, tmp_path: Path) -> None:
     """Checkpoints hold what a MuJoCo task needs too (numpy-scalar successes, the task's RNG):
     a run resumed from its first checkpoint logs exactly what the uninterrupted one did."""
-    import shutil
-
     from gsrl.sb3.checkpoint import list_checkpoints
+    from resume_helpers import crash_after_first_checkpoint, logged_rows
 
     sets = [*TINY, f"env={env_id}", "algo=gsrl", "steps=800", "eval_freq=200",
             "checkpoint_every=300", "checkpoint_keep=3"]
@@ -486,16 +485,9 @@ def test_resumed_robotic_run_matches_the_uninterrupted_one(env_id: str, tmp_path
     # due at 300, taken at the episode end (200-step episodes); the final one at 800
     assert [int(p.name.split("_")[1]) for p in checkpoints] == [400, 800]
     crashed = tmp_path / "crashed"
-    shutil.copytree(full, crashed)
-    for later in list_checkpoints(crashed)[1:]:
-        shutil.rmtree(later)
-    (crashed / "summary.json").unlink()
+    crash_after_first_checkpoint(full, crashed)
     train(build_config(None, sets), crashed, echo=False, resume=True)
-
-    def logged(run: Path) -> list[dict[str, str]]:
-        return [{k: v for k, v in r.items() if not k.startswith("time/")} for r in _rows(run)]
-
-    assert logged(crashed) == logged(full)
+    assert logged_rows(crashed) == logged_rows(full)
     a, b = np.load(full / "evaluations.npz"), np.load(crashed / "evaluations.npz")
     for key in a.files:
         np.testing.assert_allclose(a[key], b[key])

@@ -25,28 +25,41 @@ from gsrl.proposers.base import GoalProposer
 from gsrl.proposers.graph_feed import GraphFeed
 
 
-def goal_success(env: gym.Env, achieved_goal: np.ndarray, goal: np.ndarray,
-                 info: dict[str, Any]) -> float:
-    """Success of ``achieved_goal`` for ``goal`` as the env defines it.
+def success_function(env: gym.Env) -> Callable[[np.ndarray, np.ndarray], Any]:
+    """How ``env`` judges success of an achieved goal for any goal.
 
-    Uses ``compute_success`` (gsrl envs, or a wrapper such as
+    ``compute_success`` (gsrl envs, or a wrapper such as
     :class:`~gsrl.envs.robotics.generic.GoalEnvAdapter` that adds it to a library env) or the
-    env's ``_is_success`` (Gymnasium-Robotics Fetch and hands) when present; otherwise the
-    sparse-reward convention ``reward == max reward`` is not knowable in general, so the env
-    must provide one of the two.
+    env's ``_is_success`` (Gymnasium-Robotics Fetch and hands); otherwise the sparse-reward
+    convention ``reward == max reward`` is not knowable in general, so the env must provide one
+    of the two.
 
     :param env: the goal env (wrappers are searched before the unwrapped env)
     :raises TypeError: the env has no way to judge success for another goal
     """
-    base = env.unwrapped
     try:
         fn = env.get_wrapper_attr("compute_success")
     except AttributeError:
-        fn = getattr(base, "_is_success", None)
-    if fn is not None:
-        return float(np.asarray(fn(achieved_goal, goal)).reshape(-1)[0])
-    raise TypeError(f"{type(base).__name__} has no compute_success() or _is_success(): "
-                    "gsrl cannot judge success for a behaviour goal")
+        fn = getattr(env.unwrapped, "_is_success", None)
+    if fn is None:
+        raise TypeError(f"{type(env.unwrapped).__name__} has no compute_success() or "
+                        "_is_success(): gsrl cannot judge success for a behaviour goal")
+    return fn
+
+
+def goal_success(env: gym.Env, achieved_goal: np.ndarray, goal: np.ndarray,
+                 info: dict[str, Any]) -> float:
+    """Success (0/1) of ``achieved_goal`` for ``goal`` as the env defines it
+    (:func:`success_function`).
+
+    :raises TypeError: the env has no way to judge success for another goal
+    """
+    return _scalar(success_function(env)(achieved_goal, goal))
+
+
+def _scalar(value: Any) -> float:
+    """A success value (bool, numpy scalar or 1-element array) as a float."""
+    return float(np.asarray(value).reshape(-1)[0])
 
 
 class BehaviourGoalWrapper(gym.Wrapper):
@@ -65,6 +78,10 @@ class BehaviourGoalWrapper(gym.Wrapper):
         self.behaviour_goal: np.ndarray | None = None
         self.target_goal: np.ndarray | None = None
         self._same_goal = True
+        # looked up on the first behaviour-goal step, not per step (HER never needs them)
+        self._success: Callable[[np.ndarray, np.ndarray], Any] | None = None
+        terminated = getattr(env.unwrapped, "compute_terminated", None)
+        self._compute_terminated = terminated if callable(terminated) else None
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
@@ -83,16 +100,15 @@ class BehaviourGoalWrapper(gym.Wrapper):
         info["target_success"] = float(info.get("is_success", info.get("success", 0.0)))
         if not self._same_goal:
             assert self.behaviour_goal is not None
-            base = self.env.unwrapped
+            achieved = obs["achieved_goal"]
             # r_t = compute_reward(ag_{t+1}, g_e): the reward the agent gets for g_e (Alg. 1 l.10)
-            reward = float(base.compute_reward(  # type: ignore[attr-defined]
-                obs["achieved_goal"], self.behaviour_goal, info))
-            info["is_success"] = goal_success(self.env, obs["achieved_goal"],
-                                              self.behaviour_goal, info)
-            compute_terminated = getattr(base, "compute_terminated", None)
-            if callable(compute_terminated):  # GoalEnv API: termination is a goal function
-                terminated = bool(compute_terminated(obs["achieved_goal"],
-                                                     self.behaviour_goal, info))
+            reward = float(self.env.unwrapped.compute_reward(  # type: ignore[attr-defined]
+                achieved, self.behaviour_goal, info))
+            if self._success is None:
+                self._success = success_function(self.env)
+            info["is_success"] = _scalar(self._success(achieved, self.behaviour_goal))
+            if self._compute_terminated is not None:  # GoalEnv API: a function of the goal
+                terminated = bool(self._compute_terminated(achieved, self.behaviour_goal, info))
         if terminated or truncated:
             info["behaviour_goal"] = self.behaviour_goal
             info["target_goal"] = self.target_goal
