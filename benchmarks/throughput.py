@@ -13,6 +13,15 @@ to end (collection + 50 gradient steps per episode, evaluations disabled), repor
 per wall-clock second, warm-up included (``--train-envs``: default the U-mazes plus, with the
 mujoco extra, AntMaze-U and FetchPush). Numbers go to stdout as a markdown table and, with
 ``--json FILE``, to a JSON file so later work can compare against them.
+
+Gradient steps (``--grad``): the backbone's ``train()`` (gsrl's DDPG + HER with its defaults:
+input normaliser, target clipping, action L2, fused Adam, the fast update of
+:mod:`gsrl.sb3.her_update`) against SB3's stock ``DDPG`` + ``HerReplayBuffer`` with SB3's own
+``VecNormalize`` at the same settings (3 x 256 ReLU, batch 256, HER future 4), both with replay
+buffers filled from the same random-action steps, timed in alternating rounds in one process
+so both see the same machine load::
+
+    python benchmarks/throughput.py --grad --threads 1,2 --train-envs none --envs ""
 """
 
 from __future__ import annotations
@@ -23,9 +32,16 @@ import tempfile
 import time
 from pathlib import Path
 
-from gsrl.config import apply_overrides, build_config
+import numpy as np
+import torch as th
+from stable_baselines3 import DDPG, HerReplayBuffer
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+from gsrl.config import TrainConfig, apply_overrides, build_config
 from gsrl.envs.presets import available_presets, make_env, robotics_available
-from gsrl.train import train
+from gsrl.train import build_agent, train
 
 
 def raw_steps_per_second(env_id: str, steps: int, seed: int = 0) -> float:
@@ -55,6 +71,49 @@ def train_steps_per_second(env_id: str, algo: str, steps: int, threads: int,
     return steps / result.summary["wall_clock_seconds"]
 
 
+def _fill(model, steps: int, seed: int) -> None:
+    """``steps`` random-action env steps into the model's buffer, no gradient steps."""
+    model.learning_starts = steps + 1
+    model.gradient_steps = 0
+    model.learn(steps, reset_num_timesteps=True)
+
+
+def gradient_steps_per_second(env_id: str, threads: int, rounds: int = 6, steps: int = 100,
+                              fill: int = 4000, seed: int = 0) -> dict[str, float]:
+    """Gradient steps per second of gsrl's backbone and of SB3's stock DDPG + HER.
+
+    :return: ``{"gsrl": ..., "sb3": ..., "ratio": gsrl / sb3}``
+    """
+    th.set_num_threads(threads)
+    config = apply_overrides(TrainConfig(), {"env": env_id, "algo": "her", "seed": seed,
+                                             "progress_bar": False}).validate()
+    ours = build_agent(config).model
+    venv = VecNormalize(DummyVecEnv([lambda: Monitor(make_env(env_id))]), norm_reward=False,
+                        norm_obs_keys=["observation", "achieved_goal", "desired_goal"])
+    dim = int(np.prod(venv.action_space.shape))
+    stock = DDPG("MultiInputPolicy", venv, learning_rate=config.learning_rate,
+                 buffer_size=config.buffer_size, batch_size=config.batch_size,
+                 gamma=config.gamma, tau=config.tau, train_freq=(1, "episode"),
+                 replay_buffer_class=HerReplayBuffer,
+                 replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future"},
+                 policy_kwargs={"net_arch": list(config.net_arch),
+                                "activation_fn": th.nn.ReLU},
+                 action_noise=NormalActionNoise(np.zeros(dim), 0.2 * np.ones(dim)), seed=seed)
+    models = {"gsrl": ours, "sb3": stock}
+    for model in models.values():
+        _fill(model, fill, seed)
+        model.train(gradient_steps=10, batch_size=config.batch_size)   # warm-up
+    seconds = {name: 0.0 for name in models}
+    for _ in range(rounds):
+        for name, model in models.items():
+            start = time.perf_counter()
+            model.train(gradient_steps=steps, batch_size=config.batch_size)
+            seconds[name] += time.perf_counter() - start
+    out = {name: rounds * steps / s for name, s in seconds.items()}
+    out["ratio"] = out["gsrl"] / out["sb3"]
+    return out
+
+
 def main() -> None:
     train_default = "PointMaze-U,GridMaze-U" + (",AntMaze-U,FetchPush"
                                                 if robotics_available() else "")
@@ -68,9 +127,20 @@ def main() -> None:
                         help="envs for the (slow) training measurement; 'none' to skip")
     parser.add_argument("--threads", default="1", help="comma-separated torch thread counts")
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--grad", action="store_true",
+                        help="gradient steps/s of the backbone vs SB3's stock DDPG + HER")
+    parser.add_argument("--grad-env", default="PointMaze-U")
     args = parser.parse_args()
 
-    results: dict[str, dict[str, float]] = {"raw": {}, "train": {}}
+    results: dict[str, dict[str, float]] = {"raw": {}, "train": {}, "grad": {}}
+    if args.grad:
+        print("| threads | gsrl grad steps/s | SB3 DDPG+HER grad steps/s | ratio |\n"
+              "| ---: | ---: | ---: | ---: |")
+        for threads in [int(t) for t in args.threads.split(",")]:
+            r = gradient_steps_per_second(args.grad_env, threads)
+            results["grad"][f"threads={threads}"] = r["ratio"]
+            print(f"| {threads} | {r['gsrl']:.1f} | {r['sb3']:.1f} | {r['ratio']:.2f}x |",
+                  flush=True)
     print("| env | raw env steps/s |\n| --- | ---: |")
     for env_id in [e for e in args.envs.split(",") if e]:
         sps = raw_steps_per_second(env_id, args.raw_steps)

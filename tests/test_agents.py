@@ -60,7 +60,7 @@ def test_random_action_probability(prob: float) -> None:
 
 
 def test_value_function_is_the_critic() -> None:
-    model = _model()
+    model = _model(normalize=False)   # raw inputs; normalised ones: tests/test_backbone.py
     v = value_function(model)
     rng = np.random.default_rng(0)
     obs = rng.uniform(0, 15, (7, 2)).astype(np.float32)
@@ -75,7 +75,8 @@ def test_value_function_is_the_critic() -> None:
 
 
 def test_value_function_dqn_is_max_q() -> None:
-    config = apply_overrides(TrainConfig(), {"env": "GridMaze-U", "algo": "her"}).validate()
+    config = apply_overrides(TrainConfig(), {"env": "GridMaze-U", "algo": "her",
+                                             "normalize": False}).validate()
     model = build_agent(config).model
     obs = np.array([[2, 2], [3, 4]], dtype=np.float32)
     goals = np.array([[2, 12], [5, 5]], dtype=np.float32)

@@ -46,6 +46,7 @@ RANGES: dict[str, tuple[float | None, bool, float | None, bool]] = {
     "eval_freq": (1, False, None, False), "eval_episodes": (1, False, None, False),
     "threads": (1, False, 1024, False), "checkpoint_every": (0, False, None, False),
     "checkpoint_keep": (1, False, None, False),
+    "normalize_clip": (0, True, None, False), "action_l2": (0, False, None, False),
     "dqn.exploration_fraction": (0, False, 1, False),
     "dqn.exploration_initial_eps": (0, False, 1, False),
     "dqn.exploration_final_eps": (0, False, 1, False),
@@ -96,7 +97,7 @@ CHOICES = {
     "device": ("auto", "cpu", "cuda", "cuda:0", "cuda:3", "mps"),
 }
 BOOLS = {"graph_stats", "progress_bar", "map.distance_floor", "map.eval_planner",
-         "map.train_planner"}
+         "map.train_planner", "normalize", "target_clip"}
 FREE_TEXT = {"env"}  # checked against the env registry (check_env_id), not by validate()
 TRUE_WORDS = {"true", "yes", "1", "on", "false", "no", "0", "off"}
 

@@ -98,7 +98,10 @@ def test_resumed_run_matches_the_uninterrupted_one(runs: Any, tmp_path: Path, al
     fb = load_checkpoint(crashed / "checkpoints" / last)
     graph_keys = [k for k in fa.arrays.files if ".graph." in k or k.startswith("buffer.")]
     assert graph_keys
-    for k in graph_keys:
+    # every array of the checkpoint (buffer, graph, generators, the normaliser's statistics)
+    assert "normaliser" in json.dumps(fa.state["episode"])
+    assert sorted(fa.arrays.files) == sorted(fb.arrays.files)
+    for k in fa.arrays.files:
         np.testing.assert_array_equal(fa.arrays[k], fb.arrays[k], err_msg=k)
     fa.close()
     fb.close()

@@ -8,6 +8,7 @@ import numpy as np
 from gsrl.config import TrainConfig
 from gsrl.envs.presets import make_env
 from gsrl.proposers.base import EnvGoalProposer, GoalProposer
+from gsrl.sb3.normalize import GoalVecNormalize, dummy_of
 from gsrl.sb3.wrappers import BehaviourGoalWrapper
 from gsrl.train import build_agent, make_eval_env
 
@@ -70,11 +71,14 @@ def test_her_proposer_leaves_the_env_untouched() -> None:
 def test_evaluation_env_sees_the_real_target_only() -> None:
     config = TrainConfig()
     eval_env = make_eval_env(config)
-    assert not any(isinstance(e, BehaviourGoalWrapper) for e in _wrapper_chain(eval_env.envs[0]))
-    obs = eval_env.reset()
-    np.testing.assert_allclose(obs["desired_goal"][0], [2.5, 12.5])
+    assert isinstance(eval_env, GoalVecNormalize) and not eval_env.training   # stats copied in
+    envs = dummy_of(eval_env).envs
+    assert not any(isinstance(e, BehaviourGoalWrapper) for e in _wrapper_chain(envs[0]))
+    eval_env.reset()
+    np.testing.assert_allclose(eval_env.get_original_obs()["desired_goal"][0], [2.5, 12.5])
     train_env = build_agent(config).env
-    assert any(isinstance(e, BehaviourGoalWrapper) for e in _wrapper_chain(train_env.envs[0]))
+    assert any(isinstance(e, BehaviourGoalWrapper)
+               for e in _wrapper_chain(dummy_of(train_env).envs[0]))
 
 
 def _wrapper_chain(env):

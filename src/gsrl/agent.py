@@ -25,7 +25,7 @@ from gymnasium import spaces
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from gsrl.baselines._buffer import buffer_source
 from gsrl.baselines.cher import CHERReplayBuffer
@@ -42,6 +42,8 @@ from gsrl.proposers.gsrl import GSRLProposer
 from gsrl.sb3.agents import make_model, resolve_backbone, value_function
 from gsrl.sb3.buffers import RelatedHerReplayBuffer
 from gsrl.sb3.guards import FiniteCheckWrapper
+from gsrl.sb3.her_update import sparse_reward_levels
+from gsrl.sb3.normalize import GoalVecNormalize
 from gsrl.sb3.wrappers import BehaviourGoalWrapper, EpisodeEndHook
 from gsrl.selector import GroupSelector
 
@@ -53,13 +55,16 @@ class Agent:
     model: OffPolicyAlgorithm
     proposer: GoalProposer
     feed: GraphFeed | None
-    env: DummyVecEnv
+    env: VecEnv
+    """the training VecEnv: a DummyVecEnv, inside a GoalVecNormalize with ``normalize``"""
     eval_wrapper: Callable[[gym.Env], gym.Env] | None = None
     """wraps the evaluation env (e.g. a planner that sets subgoals); None: evaluate as is"""
     episode_end: EpisodeEndHook | None = None
     """the training env's outermost gsrl wrapper (checkpoints between episodes)"""
     base_env: gym.Env | None = None
     """the unwrapped training env (its random state is checkpointed)"""
+    reward_levels: tuple[float, float] = (-1.0, 0.0)
+    """``(failure, success)`` rewards of the env (TD-target bounds, value conversion)"""
 
 
 def check_goal_env(env: gym.Env) -> None:
@@ -222,19 +227,23 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
         hooks.append(EpisodeEndHook(env))
         return Monitor(hooks[-1])
 
-    vec_env = DummyVecEnv([build_train_env])
+    vec_env: VecEnv = DummyVecEnv([build_train_env])
     try:
         resolve_backbone(config, vec_env.action_space)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
+    if config.normalize:   # HER's input normaliser; the graph and proposers stay raw (inside)
+        vec_env = GoalVecNormalize(vec_env, clip=config.normalize_clip)
+    levels = sparse_reward_levels(base)
     try:
-        model = make_model(config, vec_env, buffer_class, buffer_kwargs)
+        model = make_model(config, vec_env, buffer_class, buffer_kwargs,
+                           reward_levels=levels)
     except MemoryError as exc:
         raise ConfigError(f"buffer_size={config.buffer_size}: cannot allocate the replay "
                           f"buffer ({exc or 'out of memory'})") from None
     if go_explore:  # MEGA: random actions once the behaviour goal has been reached
         model.extra_random_prob = go_explore[0].random_prob  # type: ignore[attr-defined]
-    value_fn = value_function(model)
+    value_fn = value_function(model, levels)
     proposer.set_value_function(value_fn)
     buffer = model.replay_buffer
     assert isinstance(buffer, HerReplayBuffer)
@@ -249,7 +258,7 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
                                        config.map.saved_pool, config.seed)]
         if config.map.eval_planner:
             eval_wrapper = map_eval_wrapper(config, planner)
-    return Agent(model, proposer, feed, vec_env, eval_wrapper, hooks[0], base)
+    return Agent(model, proposer, feed, vec_env, eval_wrapper, hooks[0], base, levels)
 
 
 def map_eval_wrapper(config: TrainConfig, planner: LandmarkPlanner

@@ -242,6 +242,17 @@ class TrainConfig:
     """std of additive Gaussian action noise, in units of the action range (F.3: 0.2)"""
     random_action_prob: float = 0.2
     """probability of a uniformly random action (F.3: 0.2)"""
+    normalize: bool = True
+    """running mean/std normalisation of observations and goals before the networks (HER
+    benchmark; achieved and desired goals share one statistic); false: raw inputs"""
+    normalize_clip: float = 5.0
+    """normalised inputs are clipped to +- this (HER benchmark: 5)"""
+    target_clip: bool = True
+    """clip DDPG/TD3's TD target to the return range the rewards allow, [-1/(1-gamma), 0] for
+    -1/0 rewards (HER benchmark's clip_return); false: SB3's unclipped target"""
+    action_l2: float = 1.0
+    """weight of the L2 penalty on the actor's (scaled) actions in DDPG/TD3's actor loss (HER
+    benchmark: 1.0); 0 = off"""
 
     # --- HER ---
     n_sampled_goal: int = 4
@@ -315,6 +326,8 @@ class TrainConfig:
         _check_range("tau", self.tau, low=0.0, high=1.0, low_open=True)
         _check_range("action_noise", self.action_noise, low=0.0)
         _check_range("random_action_prob", self.random_action_prob, low=0.0, high=1.0)
+        _check_range("normalize_clip", self.normalize_clip, low=0.0, low_open=True)
+        _check_range("action_l2", self.action_l2, low=0.0)
         if any(e < 1 for e in self.map_episodes):
             raise ConfigError(f"map_episodes={list(self.map_episodes)}: episodes are >= 1")
         if len(self.goal_low) != len(self.goal_high):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -23,6 +24,13 @@ from gsrl.config import ConfigError, TrainConfig, apply_overrides
 from gsrl.envs.presets import get_preset, make_env
 from gsrl.proposers.base import EnvGoalProposer
 from gsrl.sb3.agents import ALGO_CLASSES, value_function
+from gsrl.sb3.her_update import sparse_reward_levels
+from gsrl.sb3.normalize import (
+    GoalVecNormalize,
+    find_normaliser,
+    load_normaliser_file,
+    set_normaliser_state,
+)
 from gsrl.train import make_eval_env
 
 
@@ -66,13 +74,27 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
         raise ConfigError(f"{str(run_dir)!r} has no checkpoint (model.zip)")
     if episodes < 1:
         raise ConfigError(f"episodes={episodes} must be >= 1")
+    stats = None
+    if config.normalize:
+        try:
+            stats = load_normaliser_file(run_dir)
+        except FileNotFoundError:
+            raise ConfigError(f"{str(run_dir)!r} was trained with the input normaliser but has no "
+                              "normaliser.npz beside model.zip") from None
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
     cls = ALGO_CLASSES[config.backbone]
     # Only the policy is needed: rebuild a one-slot plain HER buffer instead of the run's
     # (HerReplayBuffer needs an env to rebuild; the training env is cheap to make).
-    env = DummyVecEnv([lambda: Monitor(make_env(config.env))])
+    env: Any = DummyVecEnv([lambda: Monitor(make_env(config.env))])
+    levels = sparse_reward_levels(env.envs[0])
+    if stats is not None:
+        env = GoalVecNormalize(env, clip=config.normalize_clip, training=False)
+        _load_stats(env, stats, run_dir)
     model = cls.load(checkpoint, env=env, device=config.device,
                      custom_objects={"buffer_size": 1, "replay_buffer_class": HerReplayBuffer,
                                      "replay_buffer_kwargs": {}})
+    model._vec_normalize_env = find_normaliser(env)   # value queries normalise like training
     agent = None
     if config.algo == "map" and config.map.eval_planner:
         source = saved_pool_source(model)
@@ -80,10 +102,14 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
             raise ConfigError(f"{str(run_dir)!r} is a MAP run without a saved landmark pool "
                               "in model.zip; set map.eval_planner: false in its config.yaml to "
                               "evaluate the policy alone")
-        planner = planner_from_config(config, value_function(model), source,
+        planner = planner_from_config(config, value_function(model, levels), source,
                                       max_step=get_preset(config.env).max_step)
         agent = Agent(model, EnvGoalProposer(), None, env, map_eval_wrapper(config, planner))
     eval_env = make_eval_env(config, agent)
+    if stats is not None:
+        norm = find_normaliser(eval_env)
+        assert norm is not None
+        _load_stats(norm, stats, run_dir)
     if seed is not None:
         eval_env.seed(seed)
     successes: list[float] = []
@@ -96,3 +122,12 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
                                         deterministic=True, return_episode_rewards=True,
                                         callback=on_step)
     return EvalResult(float(np.mean(successes)), float(np.mean(returns)), episodes)
+
+
+def _load_stats(norm: GoalVecNormalize, stats: dict[str, np.ndarray], run_dir: str | Path
+                ) -> None:
+    try:
+        set_normaliser_state(norm, stats)
+    except ValueError as exc:
+        raise ConfigError(f"{str(run_dir)!r}: normaliser.npz does not fit the env: {exc}"
+                          ) from None

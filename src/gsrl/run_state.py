@@ -9,6 +9,8 @@ What a checkpoint holds (DESIGN.md: "everything a run needs to continue"):
 - the goal proposer with everything it refers to: the transition graph and its episode index,
   the selector (network, optimiser, label buffer, epsilon), GoalGAN's GAN and goal replay,
   MEGA's cutoff, MAP's planners (:mod:`gsrl.state`);
+- the input normaliser's running statistics (:mod:`gsrl.sb3.normalize`), as the episode's
+  end saw them;
 - the random states: Python's, numpy's and torch's global generators, the training and
   evaluation envs' generators, the action space's, every generator of the pieces above;
 - the callbacks' counters and histories (evaluations so far, episodes, map snapshots written)
@@ -38,7 +40,7 @@ import numpy as np
 import torch as th
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import VecEnv
 
 from gsrl import state as tree_state
 from gsrl.agent import Agent
@@ -55,6 +57,7 @@ from gsrl.sb3.checkpoint import (
 )
 from gsrl.sb3.log_formats import count_csv_rows
 from gsrl.sb3.map_callback import MapSnapshotCallback
+from gsrl.sb3.normalize import dummy_of, find_normaliser, normaliser_state, set_normaliser_state
 
 __all__ = ["RunCheckpointer", "restore_run", "signal_name"]
 
@@ -69,13 +72,18 @@ def _wrappers(env: gym.Env) -> Iterator[gym.Env]:
         env = env.env
 
 
-def _planners(vec_env: DummyVecEnv) -> list[Any]:
-    return [w.planner for e in vec_env.envs for w in _wrappers(e)
+def _planners(vec_env: VecEnv) -> list[Any]:
+    return [w.planner for e in dummy_of(vec_env).envs for w in _wrappers(e)
             if isinstance(w, PlannerWrapper)]
 
 
-def _env_rngs(vec_env: DummyVecEnv) -> list[np.random.Generator]:
-    return [e.unwrapped.np_random for e in vec_env.envs]
+def _env_rngs(vec_env: VecEnv) -> list[np.random.Generator]:
+    return [e.unwrapped.np_random for e in dummy_of(vec_env).envs]
+
+
+def _normaliser(vec_env: VecEnv) -> dict[str, np.ndarray] | None:
+    norm = find_normaliser(vec_env)
+    return None if norm is None else normaliser_state(norm)
 
 
 def _global_rngs() -> dict[str, Any]:
@@ -100,7 +108,7 @@ def _plain_rows(rows: list[Any]) -> list[list[Any]]:
 class _Parts:
     """The objects of one run a checkpoint covers."""
 
-    def __init__(self, agent: Agent, eval_env: DummyVecEnv,
+    def __init__(self, agent: Agent, eval_env: VecEnv,
                  callbacks: dict[str, BaseCallback]):
         self.agent = agent
         self.eval_env = eval_env
@@ -113,6 +121,8 @@ class _Parts:
                 "train_planners": _planners(self.agent.env),
                 "train_env_rngs": _env_rngs(self.agent.env),
                 "action_space_rng": model.action_space.np_random,
+                # the statistics before the reset that follows (which adds its observation)
+                "normaliser": _normaliser(self.agent.env),
                 # the networks as the proposer sees them at the reset: before the gradient
                 # steps on the episode that just ended
                 "policy": model.policy}
@@ -177,7 +187,7 @@ class RunCheckpointer(BaseCallback):
         finished run be extended with ``--resume --steps``); 0: none
     """
 
-    def __init__(self, run_dir: Path, every: int, agent: Agent, eval_env: DummyVecEnv,
+    def __init__(self, run_dir: Path, every: int, agent: Agent, eval_env: VecEnv,
                  callbacks: dict[str, BaseCallback], meta: dict[str, Any],
                  elapsed: float = 0.0, keep: int = 2, final_window: int = 0):
         super().__init__()
@@ -291,7 +301,7 @@ class RunCheckpointer(BaseCallback):
         return path
 
 
-def restore_run(ckpt: Checkpoint, agent: Agent, eval_env: DummyVecEnv,
+def restore_run(ckpt: Checkpoint, agent: Agent, eval_env: VecEnv,
                 callbacks: dict[str, BaseCallback], checkpointer: RunCheckpointer | None
                 ) -> dict[str, Any]:
     """Restore a checkpoint into a run rebuilt from the same config (before ``learn``).
@@ -321,7 +331,18 @@ def restore_run(ckpt: Checkpoint, agent: Agent, eval_env: DummyVecEnv,
     # replay the reset that followed the checkpointed episode: the proposer chooses the next
     # behaviour goal with the restored generators and the networks it saw then
     for vec in (agent.env, eval_env):
-        vec._reset_seeds()
+        dummy_of(vec)._reset_seeds()
+    norm = find_normaliser(agent.env)
+    if (norm is None) != (episode.get("normaliser") is None):
+        raise CheckpointError(f"checkpoint {ckpt.path.name} does not fit this run: it was "
+                              f"written {'with' if norm is None else 'without'} the input "
+                              "normaliser (normalize)")
+    if norm is not None:
+        try:
+            set_normaliser_state(norm, episode["normaliser"])
+        except ValueError as exc:
+            raise CheckpointError(f"checkpoint {ckpt.path.name} does not fit this run: {exc}"
+                                  ) from None
     _set_global_rngs(episode["rngs"])
     seen = episode["buffer_seen"]
     pos, full = buffer.pos, buffer.full
@@ -330,6 +351,8 @@ def restore_run(ckpt: Checkpoint, agent: Agent, eval_env: DummyVecEnv,
     for k, v in buffer.observations.items():
         v[seen["pos"]] = seen["row"][k]
     model._last_obs = agent.env.reset()  # type: ignore[assignment]
+    if norm is not None:   # what SB3's _setup_learn sets after its own reset
+        model._last_original_obs = norm.get_original_obs()
     for k, v in buffer.observations.items():
         v[seen["pos"]] = newest[k]
     buffer.pos, buffer.full = pos, full

@@ -8,6 +8,7 @@ Run directory layout::
       events.out.tfevents.*  TensorBoard
       evaluations.npz     per-evaluation episode results (SB3 EvalCallback)
       model.zip           final checkpoint (SB3 format)
+      normaliser.npz      the input normaliser's statistics (``normalize``; gsrl eval needs them)
       summary.json        steps to 0.5/0.8/0.9 success, final/best success, wall-clock
       learning_curve.png  evaluation success vs env steps
       maps/episode_{n:05d}.npz  the map after n training episodes, n in ``map_episodes``
@@ -36,7 +37,7 @@ from stable_baselines3.common.callbacks import CallbackList, EvalCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from gsrl.agent import Agent, make_agent
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
@@ -49,6 +50,7 @@ from gsrl.sb3.checkpoint import CheckpointError, find_checkpoint, list_checkpoin
 from gsrl.sb3.guards import FiniteCheckWrapper, FiniteLossCallback, NonFiniteError
 from gsrl.sb3.log_formats import continued_logger
 from gsrl.sb3.map_callback import MapSnapshotCallback
+from gsrl.sb3.normalize import GoalVecNormalize, dummy_of, find_normaliser, save_normaliser_file
 from gsrl.summary import curve_summary, read_eval_curve
 
 
@@ -110,7 +112,7 @@ def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
     path = check_run_dir(run_dir, overwrite)
     if path.is_dir() and overwrite:
         for name in ("progress.csv", "summary.json", "model.zip", "evaluations.npz",
-                     "learning_curve.png", "config.yaml"):
+                     "learning_curve.png", "config.yaml", "normaliser.npz"):
             (path / name).unlink(missing_ok=True)
         for events in path.glob("events.out.tfevents.*"):
             events.unlink()
@@ -153,10 +155,11 @@ def build_agent(config: TrainConfig) -> Agent:
                       bins=preset.bins)
 
 
-def make_eval_env(config: TrainConfig, agent: Agent | None = None) -> DummyVecEnv:
+def make_eval_env(config: TrainConfig, agent: Agent | None = None) -> VecEnv:
     """Evaluation VecEnv: the real target (the preset's evaluation goal), never wrapped by a
     goal proposer (only by the agent's ``eval_wrapper``, e.g. a planner); seeded apart from
-    the training env."""
+    the training env. With ``normalize``, a :class:`GoalVecNormalize` that does not learn
+    (EvalCallback copies the training statistics into it before every evaluation)."""
 
     def build() -> gym.Env:
         env = make_env(config.env, evaluation=True)
@@ -166,6 +169,8 @@ def make_eval_env(config: TrainConfig, agent: Agent | None = None) -> DummyVecEn
 
     env = DummyVecEnv([build])
     env.seed(config.seed + 10_000)
+    if config.normalize:
+        return GoalVecNormalize(env, clip=config.normalize_clip, training=False)
     return env
 
 
@@ -250,7 +255,7 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
         if echo:
             print(f"[{config.env} {config.algo} seed {config.seed}] resumed at step "
                   f"{model.num_timesteps} from {ckpt.path}", flush=True)
-    for wrapper in _wrapper_chain(env.envs[0]):
+    for wrapper in _wrapper_chain(dummy_of(env).envs[0]):
         if isinstance(wrapper, FiniteCheckWrapper):
             wrapper.steps = int(model.num_timesteps)   # its messages count env steps
     selector = getattr(agent.proposer, "selector", None)
@@ -284,6 +289,9 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
                          f"{model.num_timesteps}; {where}; continue with: gsrl train --resume "
                          f"{path}", exit_code=128 + int(checkpointer.signal))
     model.save(path / "model.zip")
+    norm = find_normaliser(env)
+    if norm is not None:
+        save_normaliser_file(norm, path)
     summary = write_summary(path, config, seconds, int(model.num_timesteps))
     return RunResult(path, model, summary)
 
@@ -300,8 +308,8 @@ def _newest_checkpoint(path: Path) -> Path | None:
     return found[-1] if found else None
 
 
-def _episode_steps(env: DummyVecEnv) -> int:
-    spec = env.envs[0].spec
+def _episode_steps(env: VecEnv) -> int:
+    spec = dummy_of(env).envs[0].spec
     return int(spec.max_episode_steps) if spec and spec.max_episode_steps else 1000
 
 

@@ -190,8 +190,10 @@ class CHERReplayBuffer(HerReplayBuffer):
         nb_virtual = int(self.her_ratio * n_candidates)
         virtual_batch, real_batch = np.split(batch_indices, [nb_virtual])
         virtual_env, real_env = np.split(env_indices, [nb_virtual])
-        real = self._get_real_samples(real_batch, real_env, env)
-        virtual = self._get_virtual_samples(virtual_batch, virtual_env, env)
+        # raw candidates: CHER's similarity and proximity are in goal coordinates; the picked
+        # batch is normalised at the end (HerReplayBuffer normalises after relabelling too)
+        real = self._get_real_samples(real_batch, real_env, None)
+        virtual = self._get_virtual_samples(virtual_batch, virtual_env, None)
         # candidates in the order of the concatenation below: real ones first, then virtual
         order_batch = np.concatenate([real_batch, virtual_batch])
         order_env = np.concatenate([real_env, virtual_env])
@@ -210,12 +212,18 @@ class CHERReplayBuffer(HerReplayBuffer):
         def pick(a: th.Tensor, b: th.Tensor) -> th.Tensor:
             return th.cat((a, b))[index]
 
+        def picked_obs(a: dict[str, th.Tensor], b: dict[str, th.Tensor]) -> dict[str, th.Tensor]:
+            out = {k: pick(a[k], b[k]) for k in b}
+            if env is None:
+                return out
+            normed = self._normalize_obs({k: v.cpu().numpy() for k, v in out.items()}, env)
+            assert isinstance(normed, dict)
+            return {k: self.to_torch(v) for k, v in normed.items()}
+
         return DictReplayBufferSamples(
-            observations={k: pick(real.observations[k], virtual.observations[k])
-                          for k in virtual.observations},
+            observations=picked_obs(real.observations, virtual.observations),
             actions=pick(real.actions, virtual.actions),
-            next_observations={k: pick(real.next_observations[k], virtual.next_observations[k])
-                               for k in virtual.next_observations},
+            next_observations=picked_obs(real.next_observations, virtual.next_observations),
             dones=pick(real.dones, virtual.dones),
             rewards=pick(real.rewards, virtual.rewards),
         )

@@ -3,8 +3,10 @@
 The paper uses DDPG + HER for every method (Sec. 4, App. F.3) and DQN for discrete actions.
 SB3 has every F.3 setting except the probability of a uniformly random action, which
 :class:`RandomActionMixin` adds through ``_sample_action`` (SB3's hook for exploration), and
-the actor's action L2 penalty, which would need a fork of ``TD3.train`` and is left out
-(``docs/implementation_details.md``).
+the HER benchmark's TD-target clipping and action L2 penalty, which
+:class:`~gsrl.sb3.her_update.HERUpdateMixin` adds in a faster ``train()`` (DDPG/TD3). The
+input normaliser is a VecEnv wrapper (:mod:`gsrl.sb3.normalize`, applied in
+:func:`gsrl.agent.make_agent`).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from gsrl.config import TrainConfig
 from gsrl.proposers.base import ValueFunction
+from gsrl.sb3.her_update import HERUpdateMixin, return_bounds
 
 
 class RandomActionMixin:
@@ -81,12 +84,14 @@ class SaveHooksMixin:
         super().save(*args, **kwargs)  # type: ignore[misc]
 
 
-class ExploringDDPG(SaveHooksMixin, RandomActionMixin, DDPG):
-    """SB3 DDPG with F.3's random-action probability."""
+class ExploringDDPG(SaveHooksMixin, RandomActionMixin, HERUpdateMixin, DDPG):
+    """SB3 DDPG with F.3's random-action probability and HER's update (target clipping,
+    action L2)."""
 
 
-class ExploringTD3(SaveHooksMixin, RandomActionMixin, TD3):
-    """SB3 TD3 with F.3's random-action probability."""
+class ExploringTD3(SaveHooksMixin, RandomActionMixin, HERUpdateMixin, TD3):
+    """SB3 TD3 with F.3's random-action probability and HER's update (target clipping,
+    action L2)."""
 
 
 class ExploringSAC(SaveHooksMixin, RandomActionMixin, SAC):
@@ -138,14 +143,19 @@ def resolve_backbone(config: TrainConfig, action_space: spaces.Space) -> str:
 def make_model(config: TrainConfig, env: VecEnv,
                replay_buffer_class: type[HerReplayBuffer] = HerReplayBuffer,
                replay_buffer_kwargs: dict[str, Any] | None = None,
-               tensorboard_log: str | None = None) -> OffPolicyAlgorithm:
+               tensorboard_log: str | None = None,
+               reward_levels: tuple[float, float] = (-1.0, 0.0)) -> OffPolicyAlgorithm:
     """Create the SB3 model for ``config`` on ``env`` with a HER replay buffer.
+
+    Adam is PyTorch's fused implementation (the same update, fewer kernel launches).
 
     :param config: validated run configuration
     :param env: the (wrapped) training VecEnv
     :param replay_buffer_class: ``HerReplayBuffer`` or a subclass (GSRL, CHER)
     :param replay_buffer_kwargs: extra kwargs for the buffer class
     :param tensorboard_log: unused by gsrl (the run's logger is set explicitly)
+    :param reward_levels: ``(failure, success)`` rewards of the env, for the TD-target bounds
+        (``config.target_clip``)
     """
     backbone = resolve_backbone(config, env.action_space)
     buffer_kwargs = {"n_sampled_goal": config.n_sampled_goal,
@@ -163,7 +173,8 @@ def make_model(config: TrainConfig, env: VecEnv,
         gradient_steps=config.gradient_steps,
         replay_buffer_class=replay_buffer_class,
         replay_buffer_kwargs=buffer_kwargs,
-        policy_kwargs={"net_arch": list(config.net_arch), "activation_fn": th.nn.ReLU},
+        policy_kwargs={"net_arch": list(config.net_arch), "activation_fn": th.nn.ReLU,
+                       "optimizer_kwargs": {"fused": True}},
         seed=config.seed,
         device=config.device,
         verbose=0,
@@ -181,26 +192,48 @@ def make_model(config: TrainConfig, env: VecEnv,
         dim = int(np.prod(env.action_space.shape))
         noise = NormalActionNoise(np.zeros(dim), config.action_noise * np.ones(dim))
     cls: Any = ALGO_CLASSES[backbone]
+    extra: dict[str, Any] = {}
+    if backbone in ("ddpg", "td3"):   # SAC keeps SB3's update (implementation_details)
+        extra = {"action_l2": config.action_l2,
+                 "target_bounds": return_bounds(reward_levels, config.gamma)
+                 if config.target_clip else None}
     return cls(**common, tau=config.tau, action_noise=noise,
-               random_action_prob=config.random_action_prob)
+               random_action_prob=config.random_action_prob, **extra)
 
 
-def value_function(model: OffPolicyAlgorithm) -> ValueFunction:
+def value_function(model: OffPolicyAlgorithm,
+                   reward_levels: tuple[float, float] = (-1.0, 0.0)) -> ValueFunction:
     """Batched ``V(o, g)`` from the model's critic, for goal proposers (Eq. 4).
 
     DDPG/TD3/SAC: ``Q(o, pi(o, g), g)`` with the deterministic actor (first critic);
-    DQN: ``max_a Q(o, a, g)``.
+    DQN: ``max_a Q(o, a, g)``. Inputs are raw (goal proposers work in raw goal coordinates)
+    and normalised here with the model's ``VecNormalize`` statistics, exactly as a sampled
+    batch is before a gradient step. Values are returned in the -1-per-step convention
+    (``V = -(1 - gamma^d) / (1 - gamma)`` for a goal ``d`` steps away), whatever the env's
+    reward levels: ``(V - s/(1-gamma)) / (s - f)`` for failure/success rewards ``f``/``s``
+    (0/1 rewards: ``V - 1/(1-gamma)``), so MAP's distances and MEGA's cutoff mean the same on
+    every env.
 
     :param model: a trained or training SB3 model with dict observations
+    :param reward_levels: ``(failure, success)`` rewards of the env
     :return: function of ``(observations (n, obs_dim), achieved_goals (n, goal_dim),
         goals (n, goal_dim))`` returning values (n,)
     """
     policy = model.policy
+    fail, success = (float(r) for r in reward_levels)
+    shift = success / (1.0 - float(model.gamma))
+    scale = (success - fail) if success != fail else 1.0
 
     def v(observations: np.ndarray, achieved_goals: np.ndarray, goals: np.ndarray) -> np.ndarray:
-        obs = {"observation": np.asarray(observations, dtype=np.float32),
-               "achieved_goal": np.asarray(achieved_goals, dtype=np.float32),
-               "desired_goal": np.asarray(goals, dtype=np.float32)}
+        obs: Any = {"observation": np.asarray(observations, dtype=np.float32),
+                    "achieved_goal": np.asarray(achieved_goals, dtype=np.float32),
+                    "desired_goal": np.asarray(goals, dtype=np.float32)}
+        norm = model._vec_normalize_env   # set by SB3 when the env is wrapped by VecNormalize
+        if norm is not None:
+            obs = norm.normalize_obs(obs)
+        return (raw_values(obs) - shift) / scale
+
+    def raw_values(obs: Any) -> np.ndarray:
         with th.no_grad():
             tensor_obs, _ = policy.obs_to_tensor(obs)
             if isinstance(model, DQN):

@@ -1,0 +1,198 @@
+"""DDPG/TD3 gradient steps as the HER benchmark takes them, and fast (issue 12).
+
+:class:`HERUpdateMixin` replaces SB3's ``TD3.train`` (DDPG is TD3 with one critic, no target
+noise and no policy delay) with the same algorithm plus the two parts of OpenAI's HER
+``ddpg.py`` that SB3 lacks:
+
+- **target clipping**: ``y = clip(r + gamma (1 - d) Q'(s', pi'(s')), lo, hi)`` with
+  ``[lo, hi]`` the discounted return range the rewards allow (:func:`return_bounds`:
+  ``[-1/(1-gamma), 0]`` for -1/0 rewards, HER's ``clip_return``);
+- **action L2 penalty**: ``L_pi = -mean Q(s, pi(s)) + action_l2 * mean(pi(s)^2)`` on the
+  scaled actions in [-1, 1] (HER's ``action_l2 = 1``).
+
+and does the same arithmetic with less overhead than SB3's loop:
+
+- the dict observations are flattened once per batch (SB3's ``CombinedExtractor`` has no
+  parameters here, so actor, critic and both targets see the same tensor) instead of once per
+  network call;
+- the actor step back-propagates into the actor's parameters only
+  (``backward(inputs=...)``), not into the critic's, whose gradients SB3 computes and drops;
+- the Polyak update is one ``torch._foreach_lerp_`` per network
+  (``target + tau (param - target)``, SB3: ``(1 - tau) target + tau param``);
+- losses stay tensors until the end of the phase (one host sync, not two per step).
+
+Fused Adam comes with the optimiser (``optimizer_kwargs={"fused": True}``,
+:func:`gsrl.sb3.agents.make_model`). With ``target_bounds=None`` and ``action_l2=0`` this is
+SB3's update.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+import torch.nn.functional as F
+
+
+def return_bounds(reward_levels: tuple[float, float], gamma: float) -> tuple[float, float]:
+    """The range of discounted returns ``sum_t gamma^t r_t`` when every reward lies between
+    the two levels: ``[min / (1 - gamma), max / (1 - gamma)]``.
+
+    -1/0 rewards give ``[-1/(1-gamma), 0]`` (HER's ``clip_return``); 0/1 rewards (Gymnasium-
+    Robotics' mazes) ``[0, 1/(1-gamma)]``.
+
+    :param reward_levels: ``(failure reward, success reward)`` of a sparse goal reward
+    :param gamma: discount in (0, 1)
+    """
+    lo, hi = sorted(float(r) for r in reward_levels)
+    scale = 1.0 / (1.0 - float(gamma))
+    return lo * scale, hi * scale
+
+
+def td_target(rewards: th.Tensor, dones: th.Tensor, discounts: th.Tensor | float,
+              next_q: th.Tensor, bounds: tuple[float, float] | None) -> th.Tensor:
+    """``y = r + gamma (1 - d) Q'``, clipped to ``bounds`` (HER's ``clip_return``) if given."""
+    target = rewards + (1 - dones) * discounts * next_q
+    return target if bounds is None else target.clamp(bounds[0], bounds[1])
+
+
+def actor_objective(q: th.Tensor, actions: th.Tensor, action_l2: float) -> th.Tensor:
+    """HER's actor loss ``-mean Q(s, pi(s)) + action_l2 * mean(pi(s)^2)`` (actions scaled to
+    [-1, 1], so ``pi / max_u`` of the HER code is ``pi`` here)."""
+    loss = -q.mean()
+    return loss + action_l2 * actions.pow(2).mean() if action_l2 > 0 else loss
+
+
+def sparse_reward_levels(env: Any) -> tuple[float, float]:
+    """``(failure reward, success reward)`` of a goal env, read off its ``compute_reward``: the
+    reward for a goal far from the achieved one and for the achieved goal itself (-1/0 for
+    gsrl's and the Fetch tasks, 0/1 for Gymnasium-Robotics' mazes).
+
+    :param env: a GoalEnv (wrapped or not) with an ``achieved_goal`` observation box
+    :return: ``(-1.0, 0.0)`` when the two cannot be read off (no finite reward, or equal)
+    """
+    base = env.unwrapped
+    box = env.observation_space["achieved_goal"]
+    low = np.where(np.isfinite(box.low), box.low, -1.0).astype(np.float64)
+    high = np.where(np.isfinite(box.high), box.high, 1.0).astype(np.float64)
+    ag = ((low + high) / 2.0).astype(box.dtype)
+    far = (ag + 1e3 * (1.0 + high - low)).astype(box.dtype)
+    try:
+        success = float(np.asarray(base.compute_reward(ag, ag, {})).reshape(-1)[0])
+        failure = float(np.asarray(base.compute_reward(ag, far, {})).reshape(-1)[0])
+    except Exception:
+        return -1.0, 0.0
+    if not (np.isfinite(success) and np.isfinite(failure)) or success == failure:
+        return -1.0, 0.0
+    return failure, success
+
+
+def _flatten_once(policy: Any) -> bool:
+    """Whether one flattening of the observations serves actor, critic and their targets:
+    every features extractor is parameter-free and of the same class (SB3's default
+    ``CombinedExtractor`` over Box spaces)."""
+    extractors = [policy.actor.features_extractor, policy.actor_target.features_extractor,
+                  policy.critic.features_extractor, policy.critic_target.features_extractor]
+    return (len({type(e) for e in extractors}) == 1
+            and not any(p.numel() for e in extractors for p in e.parameters()))
+
+
+class HERUpdateMixin:
+    """TD3/DDPG ``train()`` with HER's target clipping and action penalty (module docstring).
+
+    :param target_bounds: ``(lo, hi)`` the TD target is clipped to; ``None``: no clipping
+    :param action_l2: weight of the actor's action L2 penalty; 0: none
+    """
+
+    def __init__(self, *args: Any, target_bounds: tuple[float, float] | None = None,
+                 action_l2: float = 0.0, **kwargs: Any):
+        self.target_bounds = None if target_bounds is None else (
+            float(target_bounds[0]), float(target_bounds[1]))
+        self.action_l2 = float(action_l2)
+        super().__init__(*args, **kwargs)
+
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        policy: Any = self.policy  # type: ignore[attr-defined]
+        if not _flatten_once(policy):   # e.g. a learned features extractor: SB3's loop
+            if self.target_bounds is not None or self.action_l2 > 0:
+                raise ValueError("target clipping and action_l2 need parameter-free features "
+                                 "extractors (SB3's CombinedExtractor)")
+            super().train(gradient_steps, batch_size)  # type: ignore[misc]
+            return
+        actor, critic = policy.actor, policy.critic
+        actor_target, critic_target = policy.actor_target, policy.critic_target
+        policy.set_training_mode(True)
+        self._update_learning_rate(  # type: ignore[attr-defined]
+            [actor.optimizer, critic.optimizer])
+        actor_params = list(actor.parameters())
+        pairs = [(list(critic.parameters()), list(critic_target.parameters())),
+                 (actor_params, list(actor_target.parameters()))]
+        norm_stats = [(self.critic_batch_norm_stats,  # type: ignore[attr-defined]
+                       self.critic_batch_norm_stats_target),  # type: ignore[attr-defined]
+                      (self.actor_batch_norm_stats,  # type: ignore[attr-defined]
+                       self.actor_batch_norm_stats_target)]  # type: ignore[attr-defined]
+        flatten = critic.extract_features
+        extractor = critic.features_extractor
+        tau = float(self.tau)  # type: ignore[attr-defined]
+        noise_std = float(self.target_policy_noise)  # type: ignore[attr-defined]
+        noise_clip = float(self.target_noise_clip)  # type: ignore[attr-defined]
+        delay = int(self.policy_delay)  # type: ignore[attr-defined]
+        gamma = float(self.gamma)  # type: ignore[attr-defined]
+        critic_losses: list[th.Tensor] = []
+        actor_losses: list[th.Tensor] = []
+        for _ in range(gradient_steps):
+            self._n_updates += 1  # type: ignore[attr-defined]
+            data = self.replay_buffer.sample(  # type: ignore[attr-defined]
+                batch_size, env=self._vec_normalize_env)  # type: ignore[attr-defined]
+            discounts = getattr(data, "discounts", None)
+            if discounts is None:
+                discounts = gamma
+            with th.no_grad():
+                obs = flatten(data.observations, extractor)
+                next_obs = flatten(data.next_observations, extractor)
+                # y = r + gamma (1 - d) min_i Q'_i(s', pi'(s') + clipped noise)  (TD3; DDPG: no
+                # noise, one critic), clipped to the return range (HER's clip_return)
+                next_actions = actor_target.mu(next_obs)
+                if noise_std > 0:
+                    noise = data.actions.clone().normal_(0, noise_std).clamp(
+                        -noise_clip, noise_clip)
+                    next_actions = (next_actions + noise).clamp(-1, 1)
+                x_next = th.cat([next_obs, next_actions], dim=1)
+                next_q = critic_target.q_networks[0](x_next)
+                for q_net in critic_target.q_networks[1:]:
+                    next_q = th.minimum(next_q, q_net(x_next))
+                target = td_target(data.rewards, data.dones, discounts, next_q,
+                                   self.target_bounds)
+            x = th.cat([obs, data.actions], dim=1)
+            critic_loss = sum(F.mse_loss(q_net(x), target) for q_net in critic.q_networks)
+            assert isinstance(critic_loss, th.Tensor)
+            critic.optimizer.zero_grad()
+            critic_loss.backward()
+            critic.optimizer.step()
+            critic_losses.append(critic_loss.detach())
+
+            if self._n_updates % delay == 0:  # type: ignore[attr-defined]
+                pi = actor.mu(obs)
+                actor_loss = actor_objective(critic.q_networks[0](th.cat([obs, pi], dim=1)),
+                                             pi, self.action_l2)
+                actor.optimizer.zero_grad()
+                actor_loss.backward(inputs=actor_params)   # no critic gradients
+                actor.optimizer.step()
+                actor_losses.append(actor_loss.detach())
+                with th.no_grad():
+                    for params, targets in pairs:
+                        th._foreach_lerp_(targets, params, tau)
+                    for stats, stats_target in norm_stats:
+                        for s, t in zip(stats, stats_target, strict=True):
+                            t.copy_(s)
+
+        self.logger.record("train/n_updates", self._n_updates,  # type: ignore[attr-defined]
+                           exclude="tensorboard")
+        if actor_losses:
+            self.logger.record("train/actor_loss",  # type: ignore[attr-defined]
+                               float(th.stack(actor_losses).mean()))
+        if critic_losses:
+            self.logger.record("train/critic_loss",  # type: ignore[attr-defined]
+                               float(th.stack(critic_losses).mean()))
+

@@ -1,0 +1,312 @@
+"""The HER benchmark's backbone parts (issue 12): the input normaliser, TD-target clipping,
+the action L2 penalty, the fast update, and the value queries that see what the critic sees
+in a gradient step."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from gsrl.config import ConfigError, TrainConfig, apply_overrides
+from gsrl.envs.presets import make_env
+from gsrl.evaluate import evaluate_run
+from gsrl.sb3.agents import ExploringDDPG, value_function
+from gsrl.sb3.her_update import (
+    actor_objective,
+    return_bounds,
+    sparse_reward_levels,
+    td_target,
+)
+from gsrl.sb3.normalize import (
+    GoalVecNormalize,
+    find_normaliser,
+    normaliser_state,
+    set_normaliser_state,
+)
+from gsrl.train import build_agent, train
+
+
+class ScriptedGoalEnv(gym.Env):
+    """Observation ``[t, 2t]``, achieved goal ``[t]``, desired goal ``[10]`` at step ``t``;
+    reward 1 on the goal, else 0 (the 0/1 convention of Gymnasium-Robotics' mazes)."""
+
+    def __init__(self) -> None:
+        self.observation_space = spaces.Dict({
+            "observation": spaces.Box(-100, 100, (2,), np.float32),
+            "achieved_goal": spaces.Box(-100, 100, (1,), np.float32),
+            "desired_goal": spaces.Box(-100, 100, (1,), np.float32)})
+        self.action_space = spaces.Box(-1, 1, (1,), np.float32)
+        self.t = 0
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        t = float(self.t)
+        return {"observation": np.array([t, 2 * t], np.float32),
+                "achieved_goal": np.array([t], np.float32),
+                "desired_goal": np.array([10.0], np.float32)}
+
+    def compute_reward(self, ag: np.ndarray, g: np.ndarray, info: Any) -> np.ndarray:
+        return (np.abs(np.asarray(ag) - np.asarray(g)).sum(axis=-1) < 0.5).astype(np.float64)
+
+    def reset(self, *, seed: int | None = None, options: Any = None) -> tuple[Any, dict]:
+        super().reset(seed=seed)
+        self.t = 0
+        return self._obs(), {}
+
+    def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict]:
+        self.t += 1
+        obs = self._obs()
+        return obs, float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})), \
+            False, False, {}
+
+
+# ---------------------------------------------------------------------------- normaliser
+def test_normaliser_statistics_by_hand() -> None:
+    norm = GoalVecNormalize(DummyVecEnv([ScriptedGoalEnv]), clip=5.0)
+    norm.reset()          # t = 0
+    norm.step(np.zeros((1, 1)))   # t = 1
+    norm.step(np.zeros((1, 1)))   # t = 2
+    # observations [0,0], [1,2], [2,4]: mean [1, 2], population variance [2/3, 8/3]
+    rms = norm.obs_rms["observation"]
+    np.testing.assert_allclose(rms.mean, [1.0, 2.0], atol=1e-4)
+    np.testing.assert_allclose(rms.var, [2 / 3, 8 / 3], rtol=1e-3)
+    # goals share one statistic: achieved 0, 1, 2 and desired 10, 10, 10 -> mean 33/6 = 5.5,
+    # variance mean(x^2) - 5.5^2 = (0 + 1 + 4 + 300) / 6 - 30.25 = 20.5833
+    assert norm.obs_rms["desired_goal"] is norm.obs_rms["achieved_goal"]
+    goal = norm.obs_rms["achieved_goal"]
+    np.testing.assert_allclose(goal.mean, [5.5], atol=1e-3)
+    np.testing.assert_allclose(goal.var, [20.5833], rtol=1e-3)
+    # normalised: (x - mean) / sqrt(var + 0.01^2), clipped to +-5
+    out = norm.normalize_obs({"observation": np.array([[2.0, 4.0]]),
+                              "achieved_goal": np.array([[100.0]]),
+                              "desired_goal": np.array([[5.5]])})
+    np.testing.assert_allclose(out["observation"], [[1 / np.sqrt(2 / 3 + 1e-4),
+                                                     2 / np.sqrt(8 / 3 + 1e-4)]], rtol=1e-3)
+    assert out["achieved_goal"][0, 0] == pytest.approx(5.0)   # clipped
+    assert out["desired_goal"][0, 0] == pytest.approx(0.0, abs=1e-3)
+
+
+def test_normaliser_state_round_trip_keeps_the_shared_goal_statistic() -> None:
+    norm = GoalVecNormalize(DummyVecEnv([ScriptedGoalEnv]))
+    norm.reset()
+    for _ in range(3):
+        norm.step(np.zeros((1, 1)))
+    state = normaliser_state(norm)
+    assert sorted(state) == ["goal.count", "goal.mean", "goal.var", "observation.count",
+                             "observation.mean", "observation.var"]
+    fresh = GoalVecNormalize(DummyVecEnv([ScriptedGoalEnv]))
+    set_normaliser_state(fresh, state)
+    assert fresh.obs_rms["desired_goal"] is fresh.obs_rms["achieved_goal"]
+    for key, value in normaliser_state(fresh).items():
+        np.testing.assert_array_equal(value, state[key])
+    with pytest.raises(ValueError, match="shape"):
+        set_normaliser_state(fresh, {**state, "goal.mean": np.zeros(3)})
+
+
+def test_a_constant_input_is_not_blown_up() -> None:
+    norm = GoalVecNormalize(DummyVecEnv([ScriptedGoalEnv]))
+    norm.obs_rms["observation"].var[:] = 0.0   # a dimension that never changed
+    norm.obs_rms["observation"].mean[:] = 1.0
+    out = norm.normalize_obs({"observation": np.array([[1.001, 1.0]]),
+                              "achieved_goal": np.zeros((1, 1)), "desired_goal": np.zeros((1, 1))})
+    np.testing.assert_allclose(out["observation"], [[0.1, 0.0]], atol=1e-4)   # std floor 0.01
+
+
+# ---------------------------------------------------------------------------- rewards, targets
+def test_return_bounds_follow_the_reward_levels() -> None:
+    assert return_bounds((-1.0, 0.0), 0.98) == pytest.approx((-50.0, 0.0))
+    assert return_bounds((0.0, 1.0), 0.98) == pytest.approx((0.0, 50.0))
+    assert return_bounds((0.0, -1.0), 0.9) == pytest.approx((-10.0, 0.0))
+
+
+def test_reward_levels_are_read_off_compute_reward() -> None:
+    assert sparse_reward_levels(make_env("PointMaze-U")) == (-1.0, 0.0)
+    assert sparse_reward_levels(make_env("GridMaze-U")) == (-1.0, 0.0)
+    assert sparse_reward_levels(ScriptedGoalEnv()) == (0.0, 1.0)
+
+
+def test_td_target_by_hand() -> None:
+    r = th.tensor([[-1.0], [-1.0], [0.0], [-1.0]])
+    d = th.tensor([[0.0], [0.0], [0.0], [1.0]])
+    next_q = th.tensor([[5.0], [-100.0], [-10.0], [-30.0]])
+    # -1 + 0.98 * 5 = 3.9 -> 0;  -1 - 98 = -99 -> -50;  -9.8 stays;  done: -1
+    y = td_target(r, d, 0.98, next_q, (-50.0, 0.0))
+    np.testing.assert_allclose(y.numpy().ravel(), [0.0, -50.0, -9.8, -1.0], rtol=1e-6)
+    unclipped = td_target(r, d, 0.98, next_q, None)
+    np.testing.assert_allclose(unclipped.numpy().ravel(), [3.9, -99.0, -9.8, -1.0], rtol=1e-6)
+
+
+def test_actor_objective_by_hand() -> None:
+    q = th.tensor([[-2.0], [-4.0]])
+    pi = th.tensor([[0.5, -1.0], [0.0, 1.0]])
+    # -mean(q) = 3; mean(pi^2) = (0.25 + 1 + 0 + 1) / 4 = 0.5625
+    assert float(actor_objective(q, pi, 1.0)) == pytest.approx(3.5625)
+    assert float(actor_objective(q, pi, 0.0)) == pytest.approx(3.0)
+
+
+# ---------------------------------------------------------------------------- the model
+def _agent(**overrides: Any) -> Any:
+    config = apply_overrides(TrainConfig(), {
+        "algo": "her", "learning_starts": 200, "batch_size": 32, "net_arch": [32, 32],
+        "gradient_steps": 2, "progress_bar": False, "threads": 1, **overrides}).validate()
+    return build_agent(config)
+
+
+def test_defaults_wire_the_three_parts() -> None:
+    agent = _agent()
+    model = agent.model
+    assert isinstance(model, ExploringDDPG)
+    assert isinstance(model.get_env(), GoalVecNormalize)
+    assert model._vec_normalize_env is find_normaliser(agent.env)
+    assert model.target_bounds == pytest.approx((-50.0, 0.0))
+    assert model.action_l2 == 1.0
+    assert model.actor.optimizer.defaults["fused"] is True
+    off = _agent(normalize=False, target_clip=False, action_l2=0.0).model
+    assert off._vec_normalize_env is None and off.target_bounds is None and off.action_l2 == 0
+
+
+def test_value_query_sees_what_the_critic_sees_in_a_gradient_step() -> None:
+    """A GSRL/MEGA/MAP value query on raw inputs calls the critic with the same tensors as a
+    gradient step on the same (relabelled) transitions."""
+    agent = _agent()
+    model = agent.model
+    model.learn(600)   # statistics far from the initial 0/1
+    norm = model._vec_normalize_env
+    assert np.abs(norm.obs_rms["observation"].mean).max() > 1.0
+    seen: list[th.Tensor] = []
+    hook = model.critic.q_networks[0].register_forward_pre_hook(
+        lambda _m, args: seen.append(args[0].detach().clone()))
+    batches: list[Any] = []
+    sample = model.replay_buffer.sample
+
+    def recording_sample(*args: Any, **kwargs: Any) -> Any:
+        batches.append(sample(*args, **kwargs))
+        return batches[-1]
+
+    model.replay_buffer.sample = recording_sample   # type: ignore[method-assign]
+    model.train(gradient_steps=1, batch_size=32)
+    model.replay_buffer.sample = sample   # type: ignore[method-assign]
+    step_input = seen[0]   # critic(s, a) of the critic loss
+    batch = {k: v.numpy() for k, v in batches[0].observations.items()}
+    raw = norm.unnormalize_obs(batch)
+    seen.clear()
+    values = value_function(model)(raw["observation"], raw["achieved_goal"],
+                                   raw["desired_goal"])
+    hook.remove()
+    query_input = seen[-1]   # critic(s, pi(s)) of the value query
+    act_dim = 2
+    np.testing.assert_allclose(query_input[:, :-act_dim].numpy(),
+                               step_input[:, :-act_dim].numpy(), atol=1e-5)
+    with th.no_grad():
+        obs = {k: th.as_tensor(v) for k, v in batch.items()}
+        expected = model.critic(obs, model.actor(obs))[0].squeeze(-1).numpy()
+    np.testing.assert_allclose(values, expected, rtol=1e-4, atol=1e-5)
+
+
+def test_values_of_01_reward_envs_are_converted_to_the_step_cost_convention() -> None:
+    model = _agent(normalize=False).model
+    rng = np.random.default_rng(1)
+    obs = rng.uniform(0, 15, (5, 2)).astype(np.float32)
+    goals = rng.uniform(0, 15, (5, 2)).astype(np.float32)
+    plain = value_function(model)(obs, obs, goals)
+    shifted = value_function(model, (0.0, 1.0))(obs, obs, goals)   # V - 1/(1-gamma)
+    np.testing.assert_allclose(shifted, plain - 50.0, rtol=1e-5)
+
+
+def _state(model: Any) -> dict[str, Any]:
+    return {"policy": copy.deepcopy(model.policy.state_dict()),
+            "actor_opt": copy.deepcopy(model.actor.optimizer.state_dict()),
+            "critic_opt": copy.deepcopy(model.critic.optimizer.state_dict()),
+            "n_updates": model._n_updates}
+
+
+def _load(model: Any, state: dict[str, Any]) -> None:
+    model.policy.load_state_dict(state["policy"])
+    model.actor.optimizer.load_state_dict(state["actor_opt"])
+    model.critic.optimizer.load_state_dict(state["critic_opt"])
+    model._n_updates = state["n_updates"]
+
+
+@pytest.mark.parametrize("backbone", ["ddpg", "td3"])
+def test_fast_update_is_sb3s_update_without_clipping_and_penalty(backbone: str) -> None:
+    model = _agent(backbone=backbone, target_clip=False, action_l2=0.0).model
+    model.learn(400)
+    start = _state(model)
+    np.random.seed(3)  # noqa: NPY002 - the buffer samples with numpy's global generator
+    th.manual_seed(3)
+    model.train(gradient_steps=4, batch_size=32)
+    ours = copy.deepcopy(model.policy.state_dict())
+    _load(model, start)
+    np.random.seed(3)  # noqa: NPY002
+    th.manual_seed(3)
+    super(type(model).__mro__[3], model).train(gradient_steps=4, batch_size=32)  # SB3's TD3
+    theirs = model.policy.state_dict()
+    assert type(model).__mro__[3].__name__ == "HERUpdateMixin"
+    for key, value in ours.items():
+        np.testing.assert_allclose(value.numpy(), theirs[key].numpy(), atol=1e-5, err_msg=key)
+    assert any(not th.equal(v, start["policy"][k]) for k, v in ours.items())
+
+
+def test_clipping_and_penalty_change_the_update() -> None:
+    model = _agent().model
+    model.learn(400)
+    start = _state(model)
+    results = []
+    for bounds, l2 in [((-50.0, 0.0), 1.0), (None, 1.0), ((-50.0, 0.0), 0.0)]:
+        _load(model, start)
+        model.target_bounds, model.action_l2 = bounds, l2
+        np.random.seed(5)  # noqa: NPY002
+        model.train(gradient_steps=3, batch_size=32)
+        results.append(copy.deepcopy(model.policy.state_dict()))
+    actor_key = next(k for k in results[0] if k.startswith("actor.mu"))
+    assert not th.equal(results[0][actor_key], results[2][actor_key])   # the penalty acts
+
+
+def test_critic_values_stay_in_the_clipped_range_when_trained_on_clipped_targets() -> None:
+    """With every TD target clipped to [-50, 0], a critic trained from a large positive bias
+    comes down; without clipping, targets follow the bias (bootstrapped values above 0)."""
+    outs = {}
+    for clip in (True, False):
+        model = _agent(target_clip=clip, action_l2=0.0, normalize=False).model
+        model.learn(400)
+        with th.no_grad():
+            model.critic.q_networks[0][-1].bias.add_(20.0)
+            model.critic_target.q_networks[0][-1].bias.add_(20.0)
+        model.train(gradient_steps=60, batch_size=32)
+        rng = np.random.default_rng(0)
+        obs = rng.uniform(0, 15, (64, 2)).astype(np.float32)
+        outs[clip] = value_function(model)(obs, obs, rng.uniform(0, 15, (64, 2)).astype(
+            np.float32))
+    assert outs[True].mean() < outs[False].mean()
+
+
+# ---------------------------------------------------------------------------- runs
+def test_a_run_saves_the_statistics_and_gsrl_eval_uses_them(tmp_path: Path) -> None:
+    config = apply_overrides(TrainConfig(), {
+        "algo": "her", "steps": 600, "learning_starts": 200, "batch_size": 32,
+        "net_arch": [32, 32], "gradient_steps": 2, "eval_freq": 400, "eval_episodes": 1,
+        "progress_bar": False, "threads": 1}).validate()
+    result = train(config, tmp_path / "run", echo=False)
+    with np.load(tmp_path / "run" / "normaliser.npz") as saved:
+        live = normaliser_state(find_normaliser(result.model.get_env()))
+        for key, value in live.items():
+            np.testing.assert_array_equal(saved[key], value)
+    assert evaluate_run(tmp_path / "run", episodes=1).episodes == 1
+    (tmp_path / "run" / "normaliser.npz").unlink()
+    with pytest.raises(ConfigError, match=r"normaliser\.npz"):
+        evaluate_run(tmp_path / "run", episodes=1)
+
+
+@pytest.mark.parametrize(("key", "value"), [("normalize_clip", 0.0), ("normalize_clip", -1.0),
+                                            ("action_l2", -0.5), ("normalize", "maybe"),
+                                            ("target_clip", 3)])
+def test_bad_values_of_the_new_keys(key: str, value: Any) -> None:
+    with pytest.raises(ConfigError, match=key):
+        apply_overrides(TrainConfig(), {key: value}).validate()
