@@ -78,11 +78,12 @@ def _fill(model, steps: int, seed: int) -> None:
     model.learn(steps, reset_num_timesteps=True)
 
 
-def gradient_steps_per_second(env_id: str, threads: int, rounds: int = 6, steps: int = 100,
+def gradient_steps_per_second(env_id: str, threads: int, rounds: int = 12, steps: int = 100,
                               fill: int = 4000, seed: int = 0) -> dict[str, float]:
     """Gradient steps per second of gsrl's backbone and of SB3's stock DDPG + HER.
 
-    :return: ``{"gsrl": ..., "sb3": ..., "ratio": gsrl / sb3}``
+    :return: ``{"gsrl": ..., "sb3": ...}`` steps/s over all rounds, and ``"ratio"``: the median
+        over rounds of SB3's time / gsrl's time
     """
     th.set_num_threads(threads)
     config = apply_overrides(TrainConfig(), {"env": env_id, "algo": "her", "seed": seed,
@@ -103,14 +104,16 @@ def gradient_steps_per_second(env_id: str, threads: int, rounds: int = 6, steps:
     for model in models.values():
         _fill(model, fill, seed)
         model.train(gradient_steps=10, batch_size=config.batch_size)   # warm-up
-    seconds = {name: 0.0 for name in models}
+    seconds: dict[str, list[float]] = {name: [] for name in models}
     for _ in range(rounds):
         for name, model in models.items():
             start = time.perf_counter()
             model.train(gradient_steps=steps, batch_size=config.batch_size)
-            seconds[name] += time.perf_counter() - start
-    out = {name: rounds * steps / s for name, s in seconds.items()}
-    out["ratio"] = out["gsrl"] / out["sb3"]
+            seconds[name].append(time.perf_counter() - start)
+    out = {name: rounds * steps / sum(s) for name, s in seconds.items()}
+    # the machine's speed drifts (a shared VM): the median of the per-round ratios, each from
+    # two neighbouring timings, is steadier than the ratio of the totals
+    out["ratio"] = float(np.median(np.array(seconds["sb3"]) / np.array(seconds["gsrl"])))
     return out
 
 
@@ -134,8 +137,8 @@ def main() -> None:
 
     results: dict[str, dict[str, float]] = {"raw": {}, "train": {}, "grad": {}}
     if args.grad:
-        print("| threads | gsrl grad steps/s | SB3 DDPG+HER grad steps/s | ratio |\n"
-              "| ---: | ---: | ---: | ---: |")
+        print("| threads | gsrl grad steps/s | SB3 DDPG+HER grad steps/s "
+              "| speed-up (median of rounds) |\n| ---: | ---: | ---: | ---: |")
         for threads in [int(t) for t in args.threads.split(",")]:
             r = gradient_steps_per_second(args.grad_env, threads)
             results["grad"][f"threads={threads}"] = r["ratio"]

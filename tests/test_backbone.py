@@ -287,6 +287,41 @@ def test_critic_values_stay_in_the_clipped_range_when_trained_on_clipped_targets
     assert outs[True].mean() < outs[False].mean()
 
 
+def test_cached_valid_indices_draw_sb3s_batches() -> None:
+    """GoalHerReplayBuffer draws exactly SB3's HerReplayBuffer batches for the same seed, and
+    an episode added between two batches is seen by the second."""
+    from stable_baselines3 import HerReplayBuffer
+
+    from gsrl.sb3.her_buffer import GoalHerReplayBuffer
+
+    env = DummyVecEnv([lambda: make_env("PointMaze-U")])
+    buffers = [cls(2000, env.observation_space, env.action_space, env, n_sampled_goal=4)
+               for cls in (HerReplayBuffer, GoalHerReplayBuffer)]
+    rng = np.random.default_rng(0)
+
+    def add_episode(length: int) -> None:
+        obs = env.reset()
+        for t in range(length):
+            action = rng.uniform(-1, 1, (1, 2)).astype(np.float32)
+            nxt, reward, done, infos = env.step(action)
+            done = np.array([t == length - 1])
+            for b in buffers:
+                b.add(obs, nxt, action, reward, done, infos)
+            obs = nxt
+
+    add_episode(30)
+    for _ in range(2):
+        batches = []
+        for b in buffers:
+            np.random.seed(7)  # noqa: NPY002
+            batches.append(b.sample(16))
+        for key in batches[0].observations:
+            assert th.equal(batches[0].observations[key], batches[1].observations[key])
+        assert th.equal(batches[0].rewards, batches[1].rewards)
+        add_episode(20)   # invalidates the cache: the next draw covers the new episode too
+    assert buffers[1].valid_indices().size == 30 + 20 + 20
+
+
 # ---------------------------------------------------------------------------- runs
 def test_a_run_saves_the_statistics_and_gsrl_eval_uses_them(tmp_path: Path) -> None:
     config = apply_overrides(TrainConfig(), {

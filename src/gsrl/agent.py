@@ -42,6 +42,7 @@ from gsrl.proposers.gsrl import GSRLProposer
 from gsrl.sb3.agents import make_model, resolve_backbone, value_function
 from gsrl.sb3.buffers import RelatedHerReplayBuffer
 from gsrl.sb3.guards import FiniteCheckWrapper
+from gsrl.sb3.her_buffer import GoalHerReplayBuffer
 from gsrl.sb3.her_update import sparse_reward_levels
 from gsrl.sb3.normalize import GoalVecNormalize
 from gsrl.sb3.wrappers import BehaviourGoalWrapper, EpisodeEndHook
@@ -175,7 +176,7 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
     feed = make_feed(config, base, goal_low, goal_high, max_step, exact_cells, bins) \
         if want_graph else None
     proposer: GoalProposer
-    buffer_class: type[HerReplayBuffer] = HerReplayBuffer
+    buffer_class: type[HerReplayBuffer] = GoalHerReplayBuffer
     buffer_kwargs: dict[str, Any] = {}
     if config.algo == "gsrl":
         assert feed is not None

@@ -29,9 +29,10 @@ from typing import Any, Literal
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+from gsrl.sb3.her_buffer import GoalHerReplayBuffer
 
 __all__ = ["CHERReplayBuffer", "curriculum_select", "goal_similarity", "proximity_similarity"]
 
@@ -131,7 +132,7 @@ def curriculum_select(similarity: np.ndarray, proximity: np.ndarray, n_select: i
     return chosen
 
 
-class CHERReplayBuffer(HerReplayBuffer):
+class CHERReplayBuffer(GoalHerReplayBuffer):
     """HER buffer whose minibatches are CHER's curriculum selection of a larger candidate set.
 
     ``sample(batch_size)`` draws ``candidate_factor * batch_size`` transitions, splits them into
@@ -180,13 +181,10 @@ class CHERReplayBuffer(HerReplayBuffer):
     def sample(self, batch_size: int, env: VecNormalize | None = None  # type: ignore[override]
                ) -> DictReplayBufferSamples:
         """``batch_size`` transitions picked by CHER's curriculum from relabelled candidates."""
-        is_valid = self.ep_length > 0
-        if not np.any(is_valid):
-            raise RuntimeError("Unable to sample before the end of the first episode")
         n_candidates = max(batch_size, round(self.candidate_factor * batch_size))
-        valid = np.flatnonzero(is_valid)
-        sampled = np.random.choice(valid, size=n_candidates, replace=True)  # noqa: NPY002
-        batch_indices, env_indices = np.unravel_index(sampled, is_valid.shape)
+        sampled = np.random.choice(self.valid_indices(), size=n_candidates,  # noqa: NPY002
+                                   replace=True)
+        batch_indices, env_indices = np.unravel_index(sampled, self.ep_length.shape)
         nb_virtual = int(self.her_ratio * n_candidates)
         virtual_batch, real_batch = np.split(batch_indices, [nb_virtual])
         virtual_env, real_env = np.split(env_indices, [nb_virtual])

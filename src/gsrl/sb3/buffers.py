@@ -18,15 +18,15 @@ from typing import Any
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from gsrl.core.episode_index import EpisodeIndex
 from gsrl.proposers.graph_feed import GraphFeed
+from gsrl.sb3.her_buffer import GoalHerReplayBuffer
 
 
-class RelatedHerReplayBuffer(HerReplayBuffer):
+class RelatedHerReplayBuffer(GoalHerReplayBuffer):
     """HER buffer with GSRL's related-experience sampling (Eq. 7).
 
     :param feed: the graph feed whose discretiser and graph (for ``N^1``) are used; ``None``
@@ -56,7 +56,6 @@ class RelatedHerReplayBuffer(HerReplayBuffer):
         self.next_episode = 0
         self.anchor_cells: np.ndarray = np.zeros(0, dtype=np.int64)
         self._pool: np.ndarray | None = None
-        self._valid: np.ndarray | None = None
         self.last_related_episodes = 0
 
     def __getstate__(self) -> dict[str, Any]:
@@ -70,7 +69,6 @@ class RelatedHerReplayBuffer(HerReplayBuffer):
             infos: list[dict[str, Any]]) -> None:
         # SB3 invalidates the whole old episode when its first overwritten slot is reused:
         # the index must forget it at the same moment (so it is never "related" again).
-        self._valid = None
         if self.ep_length[self.pos, 0] > 0:
             old = int(self.episode_of[self.pos])
             if old >= 0 and self.episode_index.forget(old):
@@ -130,26 +128,9 @@ class RelatedHerReplayBuffer(HerReplayBuffer):
         related = np.random.choice(pool, size=n_related, replace=True)  # noqa: NPY002
         n_uniform = batch_size - n_related
         uniform = np.zeros(0, dtype=np.int64)
-        if n_uniform > 0:
-            if self._valid is None:  # valid (finished, not overwritten) transitions, per phase
-                self._valid = np.flatnonzero(self.ep_length[:, 0] > 0)
-            uniform = np.random.choice(self._valid, size=n_uniform, replace=True)  # noqa: NPY002
+        if n_uniform > 0:   # valid (finished, not overwritten) transitions
+            uniform = np.random.choice(self.valid_indices(), size=n_uniform,  # noqa: NPY002
+                                       replace=True)
         # shuffle so related and uniform transitions share the real/virtual split evenly
         batch_indices = np.random.permutation(np.concatenate([related, uniform]))  # noqa: NPY002
-        env_indices = np.zeros_like(batch_indices)
-
-        nb_virtual = int(self.her_ratio * batch_size)
-        virtual_batch, real_batch = np.split(batch_indices, [nb_virtual])
-        virtual_env, real_env = np.split(env_indices, [nb_virtual])
-        real = self._get_real_samples(real_batch, real_env, env)
-        virtual = self._get_virtual_samples(virtual_batch, virtual_env, env)
-        return DictReplayBufferSamples(
-            observations={k: th.cat((real.observations[k], virtual.observations[k]))
-                          for k in virtual.observations},
-            actions=th.cat((real.actions, virtual.actions)),
-            next_observations={k: th.cat((real.next_observations[k],
-                                          virtual.next_observations[k]))
-                               for k in virtual.next_observations},
-            dones=th.cat((real.dones, virtual.dones)),
-            rewards=th.cat((real.rewards, virtual.rewards)),
-        )
+        return self.samples_at(batch_indices, np.zeros_like(batch_indices), env)

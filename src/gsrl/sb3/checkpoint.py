@@ -50,6 +50,7 @@ _BUFFER_BASE_ATTRS = frozenset({
     "obs_shape", "action_dim", "pos", "full", "device", "n_envs", "optimize_memory_usage",
     "handle_timeout_termination", "env", "copy_info_dict", "goal_selection_strategy",
     "n_sampled_goal", "her_ratio", "infos", "_current_ep_start",
+    "_valid_cache",   # GoalHerReplayBuffer's valid indices, recomputed from ep_length
 })
 
 
@@ -140,6 +141,8 @@ def restore_buffer(buffer: HerReplayBuffer, json_state: dict[str, Any], arrays: 
         for key, value in getattr(buffer, name).items():
             value[:n] = arrays[f"buffer.{name}.{key}"]
     buffer._current_ep_start[:] = arrays["buffer._current_ep_start"]
+    if hasattr(buffer, "_valid_cache"):
+        buffer._valid_cache = None
     buffer.pos = int(json_state["pos"])
     buffer.full = bool(json_state["full"])
 

@@ -1,0 +1,81 @@
+"""SB3's HER replay buffer without its per-batch scan of the whole buffer (issue 12).
+
+``HerReplayBuffer.sample`` finds the valid transitions (stored in a finished episode that has
+not been overwritten) with ``np.flatnonzero(ep_length > 0)`` over all ``buffer_size`` slots, for
+every batch: at the default 10^6 slots that scan costs about as much as relabelling the batch.
+The valid set only changes when a transition is added, so :class:`GoalHerReplayBuffer` keeps
+it until the next ``add()`` (50 batches per update phase reuse it). Everything else, and every
+call to numpy's generator, is SB3's: the same seed draws the same batches.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3 import HerReplayBuffer
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+from stable_baselines3.common.vec_env import VecNormalize
+
+__all__ = ["GoalHerReplayBuffer"]
+
+
+class GoalHerReplayBuffer(HerReplayBuffer):
+    """:class:`~stable_baselines3.HerReplayBuffer` with the valid indices cached between
+    ``add()`` calls; the base of GSRL's and CHER's buffers."""
+
+    def __init__(self, *args: Any, **kwargs: Any):
+        super().__init__(*args, **kwargs)
+        self._valid_cache: np.ndarray | None = None
+
+    def add(self, *args: Any, **kwargs: Any) -> None:
+        self._valid_cache = None   # a finished or overwritten episode changes the valid set
+        super().add(*args, **kwargs)
+
+    def truncate_last_trajectory(self) -> None:
+        self._valid_cache = None
+        super().truncate_last_trajectory()
+
+    def valid_indices(self) -> np.ndarray:
+        """Flat indices (into ``ep_length``, shape ``(buffer_size, n_envs)``) of the valid
+        transitions, as SB3's ``np.flatnonzero(self.ep_length > 0)``.
+
+        :raises RuntimeError: no episode has finished yet (SB3's message)
+        """
+        if self._valid_cache is None:
+            self._valid_cache = np.flatnonzero(self.ep_length > 0)
+        if self._valid_cache.size == 0:
+            raise RuntimeError("Unable to sample before the end of the first episode. We "
+                               "recommend choosing a value for learning_starts that is greater "
+                               "than the maximum number of timesteps in the environment.")
+        return self._valid_cache
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None  # type: ignore[override]
+               ) -> DictReplayBufferSamples:
+        """SB3's ``sample``: uniform over valid transitions, the first ``her_ratio`` of the batch
+        relabelled (virtual), the rest real."""
+        sampled = np.random.choice(self.valid_indices(), size=batch_size,  # noqa: NPY002
+                                   replace=True)
+        batch_indices, env_indices = np.unravel_index(sampled, self.ep_length.shape)
+        return self.samples_at(batch_indices, env_indices, env)
+
+    def samples_at(self, batch_indices: np.ndarray, env_indices: np.ndarray,
+                   env: VecNormalize | None = None) -> DictReplayBufferSamples:
+        """The batch of these transitions: the first ``int(her_ratio * n)`` relabelled by HER
+        (``_get_virtual_samples``), the rest as stored (``_get_real_samples``), real first."""
+        nb_virtual = int(self.her_ratio * len(batch_indices))
+        virtual_batch, real_batch = np.split(batch_indices, [nb_virtual])
+        virtual_env, real_env = np.split(env_indices, [nb_virtual])
+        real = self._get_real_samples(real_batch, real_env, env)
+        virtual = self._get_virtual_samples(virtual_batch, virtual_env, env)
+        return DictReplayBufferSamples(
+            observations={k: th.cat((real.observations[k], virtual.observations[k]))
+                          for k in virtual.observations},
+            actions=th.cat((real.actions, virtual.actions)),
+            next_observations={k: th.cat((real.next_observations[k],
+                                          virtual.next_observations[k]))
+                               for k in virtual.next_observations},
+            dones=th.cat((real.dones, virtual.dones)),
+            rewards=th.cat((real.rewards, virtual.rewards)),
+        )
