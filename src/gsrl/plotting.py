@@ -287,7 +287,8 @@ def draw_map(ax: Axes, snap: dict[str, np.ndarray], title: str | None = None,
     nodes' representative achieved goals; nodes coloured by certainty (0 .. ``|A|``); boundary
     nodes outlined, in their group's colour when the snapshot has groups (thick outline: the
     selected group), else red; ``s_last`` a red cross, the start a green square, the real target
-    a gold star, the chosen behaviour goal a magenta diamond (when it is not the target).
+    a gold star, the chosen behaviour goal a magenta diamond (when it is not the target), the
+    previous behaviour goals (up to 20, ``recent_goals``) small magenta dots, darker = newer.
 
     :param ax: the axes
     :param snap: :func:`load_map` output
@@ -361,6 +362,13 @@ def draw_map(ax: Axes, snap: dict[str, np.ndarray], title: str | None = None,
     mark(int(snap["start"]), marker="s", s=90, color="tab:green", label="start")
     mark(s_last, marker="X", s=130, color="red", label="s_last", zorder=8)
     target, goal = snap["target_goal"][:2], snap["behaviour_goal"][:2]
+    recent = np.asarray(snap.get("recent_goals", np.zeros((0, 2))), dtype=np.float64)
+    if recent.ndim == 2 and recent.shape[0] > 1 and recent.shape[1] >= 2:
+        past = recent[:-1, :2]   # the last one is the chosen goal itself
+        shade = np.linspace(0.25, 1.0, len(past))
+        ax.scatter(past[:, 0], past[:, 1], marker="o", s=26, c=shade, cmap="RdPu", vmin=0,
+                   vmax=1, edgecolors="black", linewidths=0.4, zorder=6,
+                   label=f"previous goals: {len(past)}")
     if np.all(np.isfinite(target)):
         ax.scatter([target[0]], [target[1]], marker="*", s=260, color="gold",
                    edgecolors="black", lw=0.8, zorder=6, label="real target")

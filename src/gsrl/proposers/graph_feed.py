@@ -11,6 +11,7 @@ the same.)
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -25,10 +26,11 @@ class GraphFeed:
     :param discretiser: maps achieved goals to cell ids
     :param graph: the (initially empty) transition graph
     :param discrete_actions: record the action id of each transition (exact certainty)
+    :param recent: behaviour goals remembered for the map (:attr:`recent_goals`)
     """
 
     def __init__(self, discretiser: UniformDiscretiser, graph: TransitionGraph,
-                 discrete_actions: bool):
+                 discrete_actions: bool, recent: int = 20):
         self.discretiser = discretiser
         self.graph = graph
         self.discrete_actions = discrete_actions
@@ -36,6 +38,9 @@ class GraphFeed:
         self.start_cell: int | None = None
         self.current_cell: int | None = None
         self.last_cell: int | None = None  # s_last: final cell of the previous episode
+        self.nodes_at_start = 0           # graph size when the current episode started
+        self.new_nodes = 0                # nodes the previous episode discovered
+        self.recent_goals: deque[np.ndarray] = deque(maxlen=int(recent))
 
     def start_episode(self, obs: dict[str, np.ndarray]) -> int:
         """Record the start state ``s_0`` of a new episode as a node (Alg. 1 line 1).
@@ -44,6 +49,8 @@ class GraphFeed:
         """
         if self.current_cell is not None:
             self.last_cell = self.current_cell
+            self.new_nodes = self.graph.n_nodes - self.nodes_at_start
+        self.nodes_at_start = self.graph.n_nodes   # a new start cell counts for this episode
         ag = obs["achieved_goal"]
         cell = int(self.discretiser(ag))
         self.graph.add_node(cell, obs["observation"], ag)
@@ -70,7 +77,33 @@ class GraphFeed:
         return v
 
     def stats(self) -> dict[str, float]:
-        """``graph/nodes``, ``graph/edges``, ``graph/boundary`` for logging (App. F.5)."""
+        """``graph/nodes``, ``graph/edges``, ``graph/boundary`` (App. F.5) and
+        ``graph/new_nodes``, the nodes the episode that just ended discovered, for logging."""
         g = self.graph
         return {"graph/nodes": float(g.n_nodes), "graph/edges": float(g.n_edges),
-                "graph/boundary": float(g.n_boundary)}
+                "graph/boundary": float(g.n_boundary), "graph/new_nodes": float(self.new_nodes)}
+
+    def goal_report(self, behaviour_goal: np.ndarray, target_goal: np.ndarray
+                    ) -> dict[str, float]:
+        """Where a just-chosen behaviour goal lies on the map (called at the episode's reset,
+        when the goal is chosen), and remember it for the map (:attr:`recent_goals`):
+
+        - ``goal/is_s_last``: its cell is ``s_last``, the previous episode's final cell;
+        - ``goal/on_boundary``: its cell is on the boundary ``dG`` (Def. 1);
+        - ``goal/graph_distance_to_target``: BFS hops along the graph from its cell to the
+          target's cell (NaN: the target's cell is not reachable on the graph yet).
+
+        :param behaviour_goal: the episode's behaviour goal (raw goal coordinates)
+        :param target_goal: the env's real target
+        """
+        goal = np.asarray(behaviour_goal, dtype=np.float64).reshape(-1)
+        self.recent_goals.append(goal.copy())
+        cell = int(self.discretiser(goal))
+        target = int(self.discretiser(np.asarray(target_goal, dtype=np.float64).reshape(-1)))
+        graph = self.graph
+        hops = float("nan")
+        if cell in graph:
+            hops = float(graph.bfs_hops(cell).get(target, float("nan")))
+        return {"goal/is_s_last": float(self.last_cell is not None and cell == self.last_cell),
+                "goal/on_boundary": float(cell in graph and graph.in_boundary(cell)),
+                "goal/graph_distance_to_target": hops}

@@ -16,7 +16,13 @@ class EpisodeStatsCallback(BaseCallback):
     """Log, per finished training episode (averaged between dumps):
 
     - ``goal/reached``: the behaviour goal was reached at the last step;
-    - ``goal/distance_to_target``: distance from the behaviour goal to the real target;
+    - ``goal/reached_any``: it was reached at some step; ``goal/reached_at``: the first such
+      step (mean over the episodes that reached it);
+    - ``goal/distance_to_target``: straight-line distance from the behaviour goal to the real
+      target; ``goal/graph_distance_to_target``, ``goal/is_s_last``, ``goal/on_boundary``:
+      where the goal lay on the map when it was chosen
+      (:meth:`~gsrl.proposers.graph_feed.GraphFeed.goal_report`);
+    - ``graph/new_nodes``: graph nodes the episode discovered;
     - ``rollout/target_success``: the real target was reached at the last step;
     - ``rollout/episodes``: episodes so far;
     - ``graph/nodes``, ``graph/edges``, ``graph/boundary`` from the graph feed (App. F.5);
@@ -44,6 +50,14 @@ class EpisodeStatsCallback(BaseCallback):
             info = infos[i]
             self.episodes += 1
             self.logger.record_mean("goal/reached", float(info.get("is_success", 0.0)))
+            reached_at = info.get("behaviour_goal_reached_at")
+            if reached_at is not None:
+                self.logger.record_mean("goal/reached_any", float(reached_at > 0))
+                if reached_at > 0:
+                    self.logger.record_mean("goal/reached_at", float(reached_at))
+            for key, value in info.get("goal_report", {}).items():
+                if np.isfinite(value):   # a mean over the goals it is known for
+                    self.logger.record_mean(key, value)
             self.logger.record_mean("rollout/target_success",
                                     float(info.get("target_success", info.get("is_success", 0.0))))
             if "behaviour_goal" in info and "target_goal" in info:
@@ -53,7 +67,10 @@ class EpisodeStatsCallback(BaseCallback):
             self.logger.record("rollout/episodes", self.episodes)
             if self.feed is not None:
                 for key, value in self.feed.stats().items():
-                    self.logger.record(key, value)
+                    if key == "graph/new_nodes":   # per episode: a mean between dumps
+                        self.logger.record_mean(key, value)
+                    else:
+                        self.logger.record(key, value)
             for key, value in getattr(self.proposer, "stats", {}).items():
                 self.logger.record_mean(key, value)
             buffer = getattr(self.model, "replay_buffer", None)

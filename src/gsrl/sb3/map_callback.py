@@ -31,6 +31,8 @@ s_last         ``()`` int   cell of the final state of episode ``n`` (-1: none)
 start          ``()`` int   start cell of episode ``n + 1`` (-1: none)
 behaviour_goal ``(d,)``     the goal episode ``n + 1`` is played with (NaN: none)
 target_goal    ``(d,)``     the env's real target of episode ``n + 1`` (NaN: none)
+recent_goals   ``(k, d)``   the last ``k`` <= 20 behaviour goals, oldest first, episode
+                            ``n + 1``'s last
 disc_low       ``(d,)``     discretiser lower bounds
 disc_high      ``(d,)``     discretiser upper bounds
 disc_bins      ``(d,)``     discretiser bins per dimension
@@ -103,6 +105,7 @@ def map_arrays(feed: GraphFeed, proposer: GoalProposer | None, env_id: str,
         "start": np.array(-1 if feed.start_cell is None else int(feed.start_cell)),
         "behaviour_goal": goal(getattr(proposer, "behaviour_goal", None)),
         "target_goal": goal(getattr(proposer, "target_goal", None)),
+        "recent_goals": np.asarray(list(feed.recent_goals), dtype=np.float64).reshape(-1, d),
         "disc_low": np.asarray(phi.low, dtype=np.float64),
         "disc_high": np.asarray(phi.high, dtype=np.float64),
         "disc_bins": np.asarray(phi.bins, dtype=np.int64).reshape(-1),

@@ -78,6 +78,9 @@ class BehaviourGoalWrapper(gym.Wrapper):
         self.behaviour_goal: np.ndarray | None = None
         self.target_goal: np.ndarray | None = None
         self._same_goal = True
+        self._steps = 0                        # steps of the current episode
+        self._reached_at: int | None = None    # first step the behaviour goal was reached
+        self._goal_report: dict[str, float] = {}
         # looked up on the first behaviour-goal step, not per step (HER never needs them)
         self._success: Callable[[np.ndarray, np.ndarray], Any] | None = None
         terminated = getattr(env.unwrapped, "compute_terminated", None)
@@ -90,6 +93,9 @@ class BehaviourGoalWrapper(gym.Wrapper):
         self.target_goal = np.array(obs["desired_goal"], copy=True)
         self.behaviour_goal = self.proposer.propose(obs)
         self._same_goal = bool(np.array_equal(self.behaviour_goal, self.target_goal))
+        self._steps, self._reached_at = 0, None
+        self._goal_report = {} if self.feed is None else self.feed.goal_report(
+            self.behaviour_goal, self.target_goal)
         return self._with_behaviour_goal(obs), info
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
@@ -109,9 +115,16 @@ class BehaviourGoalWrapper(gym.Wrapper):
             info["is_success"] = _scalar(self._success(achieved, self.behaviour_goal))
             if self._compute_terminated is not None:  # GoalEnv API: a function of the goal
                 terminated = bool(self._compute_terminated(achieved, self.behaviour_goal, info))
+        self._steps += 1
+        if self._reached_at is None and float(info.get("is_success", 0.0)) > 0:
+            self._reached_at = self._steps
         if terminated or truncated:
             info["behaviour_goal"] = self.behaviour_goal
             info["target_goal"] = self.target_goal
+            # first step (1-based) at which the behaviour goal was reached; -1: never
+            info["behaviour_goal_reached_at"] = -1 if self._reached_at is None \
+                else self._reached_at
+            info["goal_report"] = dict(self._goal_report)
             self.proposer.episode_end(info)
         return self._with_behaviour_goal(obs), float(reward), terminated, truncated, info
 

@@ -1,0 +1,123 @@
+"""What makes the dead-end trap visible (issue 11, item 1): per-episode discovery, when the
+behaviour goal was reached, where the goal lay on the map, and the last goals on the map."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gsrl.config import TrainConfig
+from gsrl.core.discretiser import UniformDiscretiser
+from gsrl.core.graph import TransitionGraph
+from gsrl.envs.presets import make_env
+from gsrl.plotting import load_map, plot_map
+from gsrl.proposers.base import GoalProposer
+from gsrl.proposers.graph_feed import GraphFeed
+from gsrl.sb3.wrappers import BehaviourGoalWrapper
+from gsrl.train import train
+
+
+def _obs(x: float, y: float) -> dict[str, np.ndarray]:
+    p = np.array([x, y], dtype=np.float32)
+    return {"observation": p, "achieved_goal": p, "desired_goal": np.array([2.5, 12.5])}
+
+
+def _feed() -> GraphFeed:
+    # unit cells over [0, 4]^2: cell id = 4 * ix + iy (row-major in x) -- see the discretiser
+    return GraphFeed(UniformDiscretiser([0, 0], [4, 4], 4), TransitionGraph(
+        "continuous", max_degree=9), discrete_actions=False, recent=3)
+
+
+def test_new_nodes_per_episode_by_hand() -> None:
+    feed = _feed()
+    feed.start_episode(_obs(0.5, 0.5))                 # episode 1: cell (0,0)
+    for x in (1.5, 2.5, 2.5):                          # (1,0), (2,0), (2,0) again
+        feed.step(None, _obs(x, 0.5))
+    feed.start_episode(_obs(0.5, 0.5))                 # episode 2 starts: ep 1 found 3 cells
+    assert feed.stats()["graph/new_nodes"] == 3
+    for x, y in ((1.5, 0.5), (1.5, 1.5)):              # (1,0) known, (1,1) new
+        feed.step(None, _obs(x, y))
+    feed.start_episode(_obs(3.5, 3.5))                 # a new start cell counts for episode 3
+    assert feed.stats()["graph/new_nodes"] == 1
+    feed.step(None, _obs(3.5, 3.5))
+    feed.start_episode(_obs(0.5, 0.5))
+    assert feed.stats()["graph/new_nodes"] == 1        # (3,3), its start, only
+
+
+def test_goal_report_by_hand() -> None:
+    """A chain (0,0) -> (1,0) -> (2,0) -> (2,1): the goal at the chain's end is s_last and on
+    the boundary; hops to the target's cell along out-edges; NaN when unreachable."""
+    feed = _feed()
+    feed.start_episode(_obs(0.5, 0.5))
+    for x, y in ((1.5, 0.5), (2.5, 0.5), (2.5, 1.5)):
+        feed.step(None, _obs(x, y))
+    feed.start_episode(_obs(0.5, 0.5))                 # s_last = (2,1)
+    report = feed.goal_report(np.array([2.5, 1.5]), np.array([2.5, 1.5]))
+    assert report == {"goal/is_s_last": 1.0, "goal/on_boundary": 1.0,
+                      "goal/graph_distance_to_target": 0.0}
+    report = feed.goal_report(np.array([0.5, 0.5]), np.array([2.6, 1.4]))
+    assert report["goal/is_s_last"] == 0.0
+    assert report["goal/graph_distance_to_target"] == 3.0
+    # backwards along the chain: no out-edge path; an unknown goal cell: not on the map
+    assert np.isnan(feed.goal_report(np.array([2.5, 1.5]), np.array([0.5, 0.5]))[
+        "goal/graph_distance_to_target"])
+    unknown = feed.goal_report(np.array([3.5, 3.5]), np.array([0.5, 0.5]))
+    assert unknown["goal/on_boundary"] == 0.0 and np.isnan(
+        unknown["goal/graph_distance_to_target"])
+    # the last three goals are remembered, oldest first
+    np.testing.assert_array_equal(np.array(feed.recent_goals),
+                                  [[0.5, 0.5], [2.5, 1.5], [3.5, 3.5]])
+
+
+class FixedGoal(GoalProposer):
+    def __init__(self, goal: np.ndarray) -> None:
+        super().__init__()
+        self.goal = goal
+
+    def choose(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        return self.goal
+
+
+def test_wrapper_reports_the_first_step_the_behaviour_goal_was_reached() -> None:
+    env = make_env("PointMaze-U")
+    wrapper = BehaviourGoalWrapper(env, FixedGoal(np.array([5.5, 2.3], np.float32)))
+    wrapper.reset(seed=0)   # start (2.64, 2.27); steps of +1 in x: 1.86, 0.86 away at step 2
+    info: dict = {}
+    done = False
+    while not done:
+        _o, _r, terminated, truncated, info = wrapper.step(np.array([1.0, 0.0], np.float32))
+        done = terminated or truncated
+    assert info["behaviour_goal_reached_at"] == 2
+    wrapper = BehaviourGoalWrapper(env, FixedGoal(np.array([2.5, 12.5], np.float32)))
+    wrapper.reset(seed=0)
+    done = False
+    while not done:
+        _o, _r, terminated, truncated, info = wrapper.step(np.array([0.0, 0.0], np.float32))
+        done = terminated or truncated
+    assert info["behaviour_goal_reached_at"] == -1
+
+
+@pytest.mark.parametrize("algo", ["gsrl", "her"])
+def test_a_run_logs_the_trap_keys_and_the_map_holds_recent_goals(tmp_path: Path,
+                                                                  algo: str) -> None:
+    config = TrainConfig(env="PointMaze-U-Far", algo=algo, steps=2400, batch_size=32,
+                         net_arch=(32, 32), gradient_steps=2, learning_starts=400,
+                         eval_freq=2400, eval_episodes=1, progress_bar=False, threads=1,
+                         map_episodes=(10,))
+    train(config, tmp_path / "run", echo=False)
+    with (tmp_path / "run" / "progress.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    keys = ("graph/new_nodes", "goal/reached_any", "goal/is_s_last", "goal/on_boundary")
+    for key in keys:
+        values = [float(r[key]) for r in rows if r.get(key)]
+        assert values, key
+        assert all(v >= 0 for v in values)
+    if algo == "her":   # the env's own far goal: never s_last; straight-line distance 0
+        assert all(float(r["goal/is_s_last"]) == 0 for r in rows if r.get("goal/is_s_last"))
+    snap = load_map(tmp_path / "run" / "maps" / "episode_00010.npz")
+    assert snap["recent_goals"].shape == (11, 2)   # episodes 1..11, at most 20
+    np.testing.assert_allclose(snap["recent_goals"][-1], snap["behaviour_goal"])
+    assert plot_map(tmp_path / "run" / "maps" / "episode_00010.npz").is_file()
