@@ -16,7 +16,8 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
-from gsrl.envs.presets import make_env
+from gsrl.agent import make_agent
+from gsrl.envs.presets import make_env, robotics_available
 from gsrl.evaluate import evaluate_run
 from gsrl.sb3.agents import ExploringDDPG, value_function
 from gsrl.sb3.her_update import (
@@ -31,7 +32,7 @@ from gsrl.sb3.normalize import (
     normaliser_state,
     set_normaliser_state,
 )
-from gsrl.train import build_agent, train
+from gsrl.train import build_agent, resolve_env_settings, train
 
 
 class ScriptedGoalEnv(gym.Env):
@@ -152,14 +153,38 @@ def test_actor_objective_by_hand() -> None:
 
 
 # ---------------------------------------------------------------------------- the model
+HER_BACKBONE = {"normalize": True, "target_clip": True, "action_l2": 1.0}
+
+
 def _agent(**overrides: Any) -> Any:
     config = apply_overrides(TrainConfig(), {
         "algo": "her", "learning_starts": 200, "batch_size": 32, "net_arch": [32, 32],
-        "gradient_steps": 2, "progress_bar": False, "threads": 1, **overrides}).validate()
+        "gradient_steps": 2, "progress_bar": False, "threads": 1, **HER_BACKBONE,
+        **overrides}).validate()
     return build_agent(config)
 
 
-def test_defaults_wire_the_three_parts() -> None:
+def test_unset_keys_take_the_envs_backbone() -> None:
+    """The built-in mazes default to SB3's plain DDPG (measured faster there), every other env
+    (and any env built through make_agent) to the HER benchmark's parts; set keys win."""
+    plain = resolve_env_settings(TrainConfig(env="PointMaze-U-Far"))
+    assert (plain.normalize, plain.target_clip, plain.action_l2) == (False, False, 0.0)
+    grid = resolve_env_settings(TrainConfig(env="GridMaze-U", algo="her"))
+    assert grid.normalize is False
+    mixed = resolve_env_settings(TrainConfig(env="PointMaze-U", target_clip=True))
+    assert (mixed.normalize, mixed.target_clip) == (False, True)
+    model = make_agent(lambda: make_env("PointMaze-U"), TrainConfig(algo="her")).model
+    assert model._vec_normalize_env is not None and model.action_l2 == 1.0
+    assert build_agent(TrainConfig(algo="her")).model._vec_normalize_env is None
+
+
+@pytest.mark.skipif(not robotics_available(), reason="needs the mujoco extra")
+def test_the_mujoco_tasks_take_the_her_backbone() -> None:
+    config = resolve_env_settings(TrainConfig(env="FetchPush"))
+    assert (config.normalize, config.target_clip, config.action_l2) == (True, True, 1.0)
+
+
+def test_the_her_backbone_wires_the_three_parts() -> None:
     agent = _agent()
     model = agent.model
     assert isinstance(model, ExploringDDPG)
@@ -327,7 +352,7 @@ def test_a_run_saves_the_statistics_and_gsrl_eval_uses_them(tmp_path: Path) -> N
     config = apply_overrides(TrainConfig(), {
         "algo": "her", "steps": 600, "learning_starts": 200, "batch_size": 32,
         "net_arch": [32, 32], "gradient_steps": 2, "eval_freq": 400, "eval_episodes": 1,
-        "progress_bar": False, "threads": 1}).validate()
+        "progress_bar": False, "threads": 1, **HER_BACKBONE}).validate()
     result = train(config, tmp_path / "run", echo=False)
     with np.load(tmp_path / "run" / "normaliser.npz") as saved:
         live = normaliser_state(find_normaliser(result.model.get_env()))

@@ -106,12 +106,21 @@ SECTIONS = tuple(name for name, tp in typing.get_type_hints(TrainConfig).items()
 KEYS = [k for k, _, _ in config_help()]
 
 
+# keys that may be left empty (None / "none" / "null": the env preset's choice)
+OPTIONAL = {"normalize", "target_clip", "action_l2"}
+NONE_WORDS = ("none", "null")
+
+
 def leaf_type(key: str) -> Any:
+    """The key's type; for an optional key (``X | None``) its non-None type ``X``."""
     obj: Any = TrainConfig
     *path, leaf = key.split(".")
     for part in path:
         obj = typing.get_type_hints(obj)[part]
-    return typing.get_type_hints(obj)[leaf]
+    tp = typing.get_type_hints(obj)[leaf]
+    if key in OPTIONAL:
+        (tp,) = [a for a in typing.get_args(tp) if a is not type(None)]
+    return tp
 
 
 def test_every_config_key_has_a_stated_rule() -> None:
@@ -222,6 +231,12 @@ def in_range(key: str) -> st.SearchStrategy[Any]:
 
 def bad_text(key: str, tp: Any) -> st.SearchStrategy[str]:
     """Bad ``--set`` values (always strings) for a key of type ``tp``."""
+    if key in OPTIONAL:
+        return _bad_text(key, tp).filter(lambda s: s.strip().lower() not in NONE_WORDS)
+    return _bad_text(key, tp)
+
+
+def _bad_text(key: str, tp: Any) -> st.SearchStrategy[str]:
     if key in CHOICES:
         return st.text(max_size=12).filter(
             lambda s: s.strip() not in CHOICES[key] and not (
@@ -248,6 +263,14 @@ def bad_text(key: str, tp: Any) -> st.SearchStrategy[str]:
 
 def bad_object(key: str, tp: Any) -> st.SearchStrategy[Any]:
     """Bad YAML / Python values for a key of type ``tp``."""
+    if key in OPTIONAL:
+        return _bad_object(key, tp).filter(
+            lambda v: v is not None and not (isinstance(v, str)
+                                             and v.strip().lower() in NONE_WORDS))
+    return _bad_object(key, tp)
+
+
+def _bad_object(key: str, tp: Any) -> st.SearchStrategy[Any]:
     common = st.one_of(st.none(), containers)
     if key in CHOICES:
         return st.one_of(common, st.integers(), st.booleans(),

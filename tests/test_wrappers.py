@@ -69,7 +69,8 @@ def test_her_proposer_leaves_the_env_untouched() -> None:
 
 
 def test_evaluation_env_sees_the_real_target_only() -> None:
-    config = TrainConfig()
+    assert not isinstance(make_eval_env(TrainConfig(normalize=False)), GoalVecNormalize)
+    config = TrainConfig(normalize=True)
     eval_env = make_eval_env(config)
     assert isinstance(eval_env, GoalVecNormalize) and not eval_env.training   # stats copied in
     envs = dummy_of(eval_env).envs

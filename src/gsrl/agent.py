@@ -163,7 +163,8 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
         then whole cells)
     :param bins: per-dimension K fixed by the env, 0 = ``gsrl.bins`` (e.g. ``(0, 0, 2)``)
     """
-    config.validate()
+    # unset backbone keys: the HER benchmark's (gsrl.train sets the built-in envs' own first)
+    config = config.validate().with_her_backbone(True)
     base = env() if callable(env) and not isinstance(env, gym.Env) else env
     if not isinstance(base, gym.Env):
         raise ConfigError(f"make_agent needs a gymnasium.Env, got {type(base).__name__}")

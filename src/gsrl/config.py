@@ -242,17 +242,20 @@ class TrainConfig:
     """std of additive Gaussian action noise, in units of the action range (F.3: 0.2)"""
     random_action_prob: float = 0.2
     """probability of a uniformly random action (F.3: 0.2)"""
-    normalize: bool = True
+    normalize: bool | None = None
     """running mean/std normalisation of observations and goals before the networks (HER
-    benchmark; achieved and desired goals share one statistic); false: raw inputs"""
+    benchmark; achieved and desired goals share one statistic); empty (null) = the env's
+    choice: on for the MuJoCo tasks and other envs, off for the built-in point and grid mazes,
+    where it measured slower (docs/results/backbone_ufar)"""
     normalize_clip: float = 5.0
     """normalised inputs are clipped to +- this (HER benchmark: 5)"""
-    target_clip: bool = True
+    target_clip: bool | None = None
     """clip DDPG/TD3's TD target to the return range the rewards allow, [-1/(1-gamma), 0] for
-    -1/0 rewards (HER benchmark's clip_return); false: SB3's unclipped target"""
-    action_l2: float = 1.0
+    -1/0 rewards (HER benchmark's clip_return); empty (null) = the env's choice, as for
+    normalize"""
+    action_l2: float | None = None
     """weight of the L2 penalty on the actor's (scaled) actions in DDPG/TD3's actor loss (HER
-    benchmark: 1.0); 0 = off"""
+    benchmark: 1.0; 0 = off); empty (null) = the env's choice, as for normalize"""
 
     # --- HER ---
     n_sampled_goal: int = 4
@@ -327,7 +330,8 @@ class TrainConfig:
         _check_range("action_noise", self.action_noise, low=0.0)
         _check_range("random_action_prob", self.random_action_prob, low=0.0, high=1.0)
         _check_range("normalize_clip", self.normalize_clip, low=0.0, low_open=True)
-        _check_range("action_l2", self.action_l2, low=0.0)
+        if self.action_l2 is not None:
+            _check_range("action_l2", self.action_l2, low=0.0)
         if any(e < 1 for e in self.map_episodes):
             raise ConfigError(f"map_episodes={list(self.map_episodes)}: episodes are >= 1")
         if len(self.goal_low) != len(self.goal_high):
@@ -406,6 +410,17 @@ class TrainConfig:
         if e.cutoff_low >= e.cutoff_high:
             raise ConfigError(f"mega.cutoff_low={e.cutoff_low} must be < "
                               f"mega.cutoff_high={e.cutoff_high}")
+
+    def with_her_backbone(self, on: bool = True) -> TrainConfig:
+        """This config with every unset (``None``) backbone key filled in: the HER benchmark's
+        normaliser, target clipping and action L2 (1.0) when ``on``, SB3's plain DDPG otherwise.
+        Keys already set are kept."""
+        fill: dict[str, Any] = {}
+        for key, value in (("normalize", on), ("target_clip", on),
+                           ("action_l2", 1.0 if on else 0.0)):
+            if getattr(self, key) is None:
+                fill[key] = value
+        return dataclasses.replace(self, **fill) if fill else self
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples as lists), suitable for YAML/JSON."""

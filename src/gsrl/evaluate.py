@@ -69,6 +69,7 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
     :param seed: evaluation env seed (default: the run's evaluation seed)
     """
     config = load_run_config(run_dir)
+    config = config.with_her_backbone(get_preset(config.env).her_backbone)  # as gsrl train did
     checkpoint = Path(run_dir) / "model.zip"
     if not checkpoint.is_file():
         raise ConfigError(f"{str(run_dir)!r} has no checkpoint (model.zip)")

@@ -122,7 +122,8 @@ def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
 
 
 def resolve_env_settings(config: TrainConfig) -> TrainConfig:
-    """``config`` with the env preset's ``|A|`` (``gsrl.max_degree=0``: the preset's), after
+    """``config`` with the env preset's ``|A|`` (``gsrl.max_degree=0``: the preset's) and
+    backbone (unset ``normalize``, ``target_clip``, ``action_l2``: the preset's), after
     checking that the discretiser's goal bounds are known: the config's ``goal_low`` /
     ``goal_high``, else the preset's (an env gsrl cannot infer them for has none).
 
@@ -140,7 +141,7 @@ def resolve_env_settings(config: TrainConfig) -> TrainConfig:
                           f"({preset.goal_dim} numbers each){hint}")
     if config.gsrl.max_degree == 0 and preset.max_degree != 0:
         config = apply_overrides(config, {"gsrl": {"max_degree": preset.max_degree}})
-    return config
+    return config.with_her_backbone(preset.her_backbone)
 
 
 def build_agent(config: TrainConfig) -> Agent:

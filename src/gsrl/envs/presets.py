@@ -80,6 +80,10 @@ class EnvPreset:
         defaults, inferred at run time; :func:`make_env` adds
         :class:`~gsrl.envs.robotics.generic.GoalEnvAdapter`. Goal bounds may be ``()``
         (unknown: the run's config must give them).
+    :param her_backbone: the backbone keys a run leaves unset (``normalize``, ``target_clip``,
+        ``action_l2``) take the HER benchmark's values (``True``) or SB3's plain DDPG
+        (``False``: the built-in mazes, where the HER benchmark's parts measured slower;
+        ``docs/results/backbone_ufar``).
     """
 
     env_id: str
@@ -99,6 +103,7 @@ class EnvPreset:
     kwargs: Mapping[str, Any] = field(default_factory=dict)
     gym_id: str = ""
     generic: bool = False
+    her_backbone: bool = True
 
     def __post_init__(self) -> None:
         if self.goal_dim == 0:
@@ -128,6 +133,7 @@ def _build_presets() -> dict[str, EnvPreset]:
                 discrete_actions=False,
                 max_step=1.0,
                 exact_cells=False,
+                her_backbone=False,
             )
         gx, gy = int(layout.far_goal[0]), int(layout.far_goal[1])
         for suffix, train_goals in (("", "uniform goals"), ("-Far", "far goal")):
@@ -146,6 +152,7 @@ def _build_presets() -> dict[str, EnvPreset]:
                 discrete_actions=True,
                 max_step=1.0,
                 exact_cells=True,
+                her_backbone=False,
             )
     return presets
 

@@ -157,6 +157,7 @@ def make_model(config: TrainConfig, env: VecEnv,
     :param reward_levels: ``(failure, success)`` rewards of the env, for the TD-target bounds
         (``config.target_clip``)
     """
+    config = config.with_her_backbone(True)   # keys left unset: the HER benchmark's
     backbone = resolve_backbone(config, env.action_space)
     buffer_kwargs = {"n_sampled_goal": config.n_sampled_goal,
                      "goal_selection_strategy": config.goal_selection_strategy}
@@ -194,7 +195,7 @@ def make_model(config: TrainConfig, env: VecEnv,
     cls: Any = ALGO_CLASSES[backbone]
     extra: dict[str, Any] = {}
     if backbone in ("ddpg", "td3"):   # SAC keeps SB3's update (implementation_details)
-        extra = {"action_l2": config.action_l2,
+        extra = {"action_l2": float(config.action_l2 or 0.0),
                  "target_bounds": return_bounds(reward_levels, config.gamma)
                  if config.target_clip else None}
     return cls(**common, tau=config.tau, action_noise=noise,
