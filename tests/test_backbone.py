@@ -15,8 +15,8 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from gsrl.config import ConfigError, TrainConfig, apply_overrides
 from gsrl.agent import make_agent
+from gsrl.config import ConfigError, TrainConfig, apply_overrides
 from gsrl.envs.presets import make_env, robotics_available
 from gsrl.evaluate import evaluate_run
 from gsrl.sb3.agents import ExploringDDPG, value_function
