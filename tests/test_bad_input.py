@@ -608,6 +608,7 @@ def _run_bad_train(args: list[str], run: Path) -> None:
     assert "Traceback" not in p.stderr
     lines = p.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("gsrl: error: "), p.stderr
+    assert p.stdout == "", f"announced a run, then refused it: {p.stdout}"  # issue 15
     assert snapshot(run) == before, "the existing run directory was changed"
 
 

@@ -20,14 +20,21 @@ def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]
 
 
 @pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory) -> Path:
+def tiny_train(tmp_path_factory) -> tuple[Path, str]:
+    """A tiny run: its directory and what `gsrl train` printed."""
     run_dir = tmp_path_factory.mktemp("runs") / "tiny"
     p = run("train", "--env", "PointMaze-U", "--algo", "her", "--steps", "1200", "--seed", "1",
             "--run-dir", str(run_dir), "--no-progress", "--set", "eval_freq=600",
             "--set", "eval_episodes=2", "--set", "gradient_steps=5", "--set", "batch_size=32",
-            "--set", "learning_starts=400")
+            "--set", "learning_starts=400", "--set", "map_episodes=1",
+            cwd=run_dir.parent)  # outside the venv: the closing lines give absolute commands
     assert p.returncode == 0, p.stderr
-    return run_dir
+    return run_dir, p.stdout
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tiny_train: tuple[Path, str]) -> Path:
+    return tiny_train[0]
 
 
 def test_train_writes_a_complete_run_directory(tiny_run: Path) -> None:
@@ -43,6 +50,23 @@ def test_train_writes_a_complete_run_directory(tiny_run: Path) -> None:
     assert {"eval/success_rate", "time/total_timesteps", "train/critic_loss"} <= set(header)
 
 
+def test_train_ends_with_where_its_pictures_and_logs_are(tiny_train: tuple[Path, str]
+                                                         ) -> None:
+    """Issue 15: the closing lines name the learning curve, the maps and TensorBoard."""
+    run_dir, stdout = tiny_train
+    lines = stdout.splitlines()
+    assert lines[0].startswith("gsrl: training her on PointMaze-U for 1200 steps")
+    done = next(i for i, line in enumerate(lines) if line.startswith("gsrl: done in "))
+    tail = lines[done + 1:]
+    assert tail == [
+        f"  learning curve: {run_dir / 'learning_curve.png'} (data: {run_dir / 'progress.csv'})",
+        f"  maps: {run_dir / 'maps'} (after episodes 1); draw them with: "
+        f"{Path(sys.executable).parent / 'gsrl'} map {run_dir}",
+        f"  TensorBoard: {Path(sys.executable).parent / 'tensorboard'} --logdir {run_dir}",
+    ], stdout
+    assert (run_dir / "maps" / "episode_00001.npz").is_file()
+
+
 def test_eval_loads_the_checkpoint(tiny_run: Path) -> None:
     p = run("eval", str(tiny_run), "--episodes", "2")
     assert p.returncode == 0, p.stderr
@@ -56,7 +80,28 @@ def test_existing_run_directory_is_refused(tiny_run: Path) -> None:
     p = run("train", "--run-dir", str(tiny_run), "--steps", "100")
     assert p.returncode == 2
     assert "already holds a run" in p.stderr
+    assert p.stdout == "", "announced a run it then refused"
     assert (tiny_run / "summary.json").read_text() == before
+
+
+def test_a_bad_run_directory_is_one_error_line_without_a_started_line(tmp_path: Path) -> None:
+    """Issue 15: `--run-dir FILE` printed "gsrl: training ... -> FILE", then the error; and
+    `--resume` of a directory without a checkpoint printed "gsrl: resuming ...", then its."""
+    afile = tmp_path / "a-file"
+    afile.write_text("not a run\n")
+    no_ckpt = tmp_path / "no-checkpoint"
+    no_ckpt.mkdir()
+    (no_ckpt / "config.yaml").write_text("env: PointMaze-U\nalgo: her\nsteps: 300\n")
+    for args, needle in ((["--run-dir", str(afile), "--steps", "10"], "is not a directory"),
+                         (["--resume", str(no_ckpt)], "no checkpoint")):
+        p = run("train", *args)
+        assert p.returncode == 2, (p.stdout, p.stderr)
+        assert p.stdout == "", p.stdout
+        lines = p.stderr.splitlines()
+        assert len(lines) == 1 and lines[0].startswith("gsrl: error: ") and needle in lines[0], \
+            p.stderr
+    assert afile.read_text() == "not a run\n"
+    assert sorted(p.name for p in no_ckpt.iterdir()) == ["config.yaml"]
 
 
 @pytest.mark.parametrize("args", [

@@ -1,11 +1,14 @@
 """Tiny real sweeps (2 algorithms x 2 seeds, 1000 env steps, tiny networks) on the local
 process pool and on a local Ray instance: every run trains, logs, saves its map snapshots,
-and a second invocation resumes with nothing left to do."""
+and a second invocation resumes with nothing left to do. And ``gsrl compare`` with a budget
+below ``eval_freq`` (no evaluation at all) finishes and says n/a."""
 
 from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -63,3 +66,29 @@ def test_tiny_sweep_on_a_local_ray(tmp_path: Path) -> None:
     result = _sweep(out, "ray")
     assert set(result.finished) == RUNS and not result.failed, result.failed
     _check_sweep(out)
+
+
+def test_compare_without_any_evaluation_finishes_and_says_na(tmp_path: Path) -> None:
+    """Issue 15: 300 steps with eval_freq 5000 used to end in a TypeError, exit 1. (One run:
+    the summary and plots of several such runs, mixed with evaluated ones, are tested on
+    synthetic runs in test_experiments_summary.py and test_plotting_sweep.py.)"""
+    out = tmp_path / "sweep"
+    p = subprocess.run(
+        [sys.executable, "-m", "gsrl.cli", "compare", "--envs", "PointMaze-U", "--algos", "her",
+         "--seeds", "1", "--steps", "300", "--out", str(out), "--workers", "1",
+         "--set", "eval_freq=5000", "--set", "learning_starts=400", "--set", "batch_size=16",
+         "--set", "net_arch=16,16", "--set", "map_episodes=1"],
+        capture_output=True, text=True, timeout=300,
+        env={**os.environ, "PYTHONWARNINGS": "ignore", "COLUMNS": "200"})
+    assert p.returncode == 0, (p.stdout, p.stderr)
+    assert "Traceback" not in p.stderr
+    assert "done PointMaze-U__her__0 in" in p.stdout, p.stdout
+    assert "final n/a, best n/a, steps to 0.5 n/a" in p.stdout, p.stdout
+    run = out / "runs" / "PointMaze-U__her__0"
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["evaluations"] == 0 and summary["final_success"] is None
+    md = (out / "summary.md").read_text()
+    assert "| PointMaze-U | `her` | 1/1 (1 without evaluation) | n/a | n/a | n/a | n/a | n/a |" \
+        in md, md
+    for png in ("learning_curves.png", "exploration.png", "maps/PointMaze-U__her__0.png"):
+        assert (out / "plots" / png).is_file(), png

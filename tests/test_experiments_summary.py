@@ -179,3 +179,30 @@ def test_written_summary_files(tmp_path: Path) -> None:
     # gsrl grows 2 nodes per episode: 21 nodes at episode 10 for every seed
     assert "| PointMaze-U | `gsrl` | 10 | 3 | 21.0 ± 0.0 | 63.0 ± 0.0 | log |" in md
     assert (sweep / "runs.csv").is_file() and (sweep / "exploration.csv").is_file()
+
+
+def test_runs_without_evaluation_are_na_not_never(tmp_path: Path) -> None:
+    """Issue 15: a run whose budget was below eval_freq has no success metric at all; the
+    tables say n/a (and leave it out of the counts), never "never" or 0."""
+    sweep = tmp_path / "sweep"
+    fake_run(sweep, "PointMaze-U", "her", 0, [])         # no evaluation logged
+    fake_run(sweep, "PointMaze-U", "gsrl", 0, [])
+    fake_run(sweep, "PointMaze-U", "gsrl", 1, [0.2, 0.6])  # one evaluated seed beside it
+    runs = collect_runs(sweep).set_index("run")
+    her = runs.loc["PointMaze-U__her__0"]
+    assert her["status"] == "finished" and her["evaluations"] == 0
+    for key in ("steps_to_0.5", "steps_to_0.9", "final_success", "best_success",
+                "asymptotic_success"):
+        assert math.isnan(her[key]), key
+    table = aggregate_runs(collect_runs(sweep), algos=["gsrl", "her"]).set_index("algo")
+    assert (table.loc["her", "finished"], table.loc["her", "evaluated"]) == (1, 0)
+    assert (table.loc["gsrl", "finished"], table.loc["gsrl", "evaluated"]) == (2, 1)
+    assert table.loc["gsrl", "steps_to_0.5_median"] == 2000  # the evaluated seed only
+    assert table.loc["gsrl", "steps_to_0.9_median"] == math.inf
+    _, md_path = write_sweep_summary(sweep)
+    md = md_path.read_text()
+    assert "| PointMaze-U | `her` | 1/1 (1 without evaluation) | n/a | n/a | n/a | n/a | n/a |" \
+        in md, md
+    assert "| PointMaze-U | `gsrl` | 2/2 (1 without evaluation) | 2k [2k–2k] 1/1 | " \
+           "never [never–never] 0/1 | 0.60" in md, md
+    assert "without evaluation* logged none" in md

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from gsrl import plotting
 from gsrl.cli import app
 from gsrl.plotting import (
     mean_std_on_grid,
@@ -100,3 +101,24 @@ def test_plotting_imports_no_agent_code(sweep: Path) -> None:
     p = subprocess.run([sys.executable, "-c", code, str(sweep)], capture_output=True,
                        text=True, timeout=120, env={**os.environ, "PYTHONWARNINGS": "ignore"})
     assert p.returncode == 0, p.stderr
+
+
+def test_runs_without_evaluation_are_named_not_drawn(tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """Issue 15: a finished run that logged no evaluation is left out of the curves and named
+    on the panel; a sweep of only such runs still gets its pictures."""
+    root = tmp_path / "sweep"
+    fake_run(root, "PointMaze-U", "her", 0, [])
+    fake_run(root, "PointMaze-U", "gsrl", 0, [])
+    fake_run(root, "PointMaze-U", "gsrl", 1, [0.2, 0.6])
+    figures = []
+    close = plotting.plt.close
+    monkeypatch.setattr(plotting.plt, "close", lambda fig: (figures.append(fig), close(fig)))
+    assert plot_learning_curves(root).is_file()
+    texts = [t.get_text() for ax in figures[0].axes for t in ax.texts]
+    assert any("without evaluation" in t and "her (1 of 1)" in t and "gsrl (1 of 2)" in t
+               for t in texts), texts
+    assert plot_sweep(root)
+    for run in ("PointMaze-U__gsrl__1", "PointMaze-U__gsrl__0"):
+        (root / "runs" / run / "summary.json").unlink()
+    assert plot_learning_curves(tmp_path / "sweep").is_file()  # only the unevaluated her left

@@ -74,16 +74,19 @@ def train(
             cfg = build_config(saved, [], steps=steps, progress_bar=progress,
                                checkpoint_every=checkpoint_every)
             target = resume
-            typer.echo(f"gsrl: resuming {cfg.algo} on {cfg.env} (seed {cfg.seed}) up to "
+            started = (f"gsrl: resuming {cfg.algo} on {cfg.env} (seed {cfg.seed}) up to "
                        f"{cfg.steps} steps -> {target}")
         else:
             cfg = build_config(config, set_ or [], env=env, algo=algo, steps=steps, seed=seed,
                                progress_bar=progress, checkpoint_every=checkpoint_every)
             check_env_id(cfg.env)
             target = run_dir if run_dir is not None else default_run_dir(cfg, out)
-            typer.echo(f"gsrl: training {cfg.algo} on {cfg.env} for {cfg.steps} steps "
+            started = (f"gsrl: training {cfg.algo} on {cfg.env} for {cfg.steps} steps "
                        f"(seed {cfg.seed}) -> {target}")
-        result = run_training(cfg, target, overwrite=overwrite, resume=resume is not None)
+        # announced once the run directory, the checkpoint and the agent are known to be
+        # good: bad input gives the one error line only
+        result = run_training(cfg, target, overwrite=overwrite, resume=resume is not None,
+                              announce=lambda: typer.echo(started))
     except ConfigError as exc:
         _fail(str(exc))
         return
@@ -98,6 +101,42 @@ def train(
     typer.echo(f"gsrl: done in {s['wall_clock_seconds']:.0f}s; final eval success "
                f"{fmt(s.get('final_success'))}, best {fmt(s.get('best_success'))}; "
                f"run directory {result.run_dir}")
+    for line in run_outputs(result.run_dir):
+        typer.echo(f"  {line}")
+
+
+def run_outputs(run_dir: Path) -> list[str]:
+    """Where a finished run's pictures and logs are, one line each, for the files it holds:
+    the learning curve (and its data), the map snapshots (and how to draw them), TensorBoard.
+
+    :param run_dir: a run directory written by `gsrl train`
+    """
+    lines = []
+    curve, progress = run_dir / "learning_curve.png", run_dir / "progress.csv"
+    if curve.is_file():
+        lines.append(f"learning curve: {curve} (data: {progress})")
+    elif progress.is_file():
+        lines.append(f"training log: {progress}")
+    snaps = sorted((run_dir / "maps").glob("episode_*.npz"))
+    if snaps:
+        episodes = ", ".join(str(int(p.stem.partition("_")[2])) for p in snaps)
+        lines.append(f"maps: {run_dir / 'maps'} (after episodes {episodes}); draw them "
+                     f"with: {_tool('gsrl')} map {run_dir}")
+    if any(run_dir.glob("events.out.tfevents.*")):
+        lines.append(f"TensorBoard: {_tool('tensorboard')} --logdir {run_dir}")
+    return lines
+
+
+def _tool(name: str) -> str:
+    """How to call a console script of this Python's environment from here (``make train``
+    does not activate the venv): ``.venv/bin/gsrl`` when it is there, else ``name``."""
+    path = Path(sys.executable).parent / name
+    if not path.is_file():
+        return name
+    try:
+        return str(path.relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
 
 
 @app.command("eval")

@@ -139,7 +139,9 @@ def _sweep_runs(sweep_dir: Path) -> tuple[Any, list[str], list[str]]:
 def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = None) -> Path:
     """Fig. 6 style: evaluation success vs env steps per env panel; per algorithm the mean
     over seeds (solid), ±1 std (shaded, clipped to [0, 1]) and the asymptotic success
-    (dashed: mean over seeds of each seed's last evaluations).
+    (dashed: mean over seeds of each seed's last evaluations). Finished runs that logged no
+    evaluation (a budget below ``eval_freq``) are left out of the curves and named in the
+    panel's top-left corner.
 
     :param sweep_dir: a sweep directory (``DIR/runs/*/progress.csv``)
     :param out_png: default ``DIR/plots/learning_curves.png``
@@ -154,11 +156,15 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
         _no_data(axes[0], "no finished runs")
     for ax, env in zip(axes, envs, strict=False):
         drawn = False
+        unevaluated: list[str] = []
         for algo in algos:
             runs = done[(done["env"] == env) & (done["algo"] == algo)]
-            curves = [read_eval_curve(root / RUNS_SUBDIR / str(r) / "progress.csv")
-                      for r in runs["run"]]
+            curves = [read_eval_curve(path) for path in (
+                root / RUNS_SUBDIR / str(r) / "progress.csv" for r in runs["run"])
+                if path.is_file()]
             curves = [c for c in curves if len(c[0])]
+            if len(curves) < len(runs):
+                unevaluated.append(f"{algo} ({len(runs) - len(curves)} of {len(runs)})")
             if not curves:
                 continue
             grid, mean, std, _ = mean_std_on_grid(curves)
@@ -175,6 +181,9 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
         else:
             ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8,
                       frameon=False)
+        if unevaluated:
+            ax.text(0.02, 0.97, "runs without evaluation, not drawn:\n" + "\n".join(unevaluated),
+                    ha="left", va="top", transform=ax.transAxes, fontsize=7.5, color="0.35")
         ax.set_title(env)
         ax.set_xlabel("env steps")
         ax.set_ylabel("evaluation success rate")

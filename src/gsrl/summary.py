@@ -12,6 +12,9 @@ Statistics of a sweep (``summary.csv`` / ``summary.md``, see :func:`write_sweep_
 - **asymptotic success**: per seed, the mean of its last :data:`ASYMPTOTE_EVALS` evaluations;
   the table gives mean ± std over seeds (the paper's Table 1 format), and the learning-curve
   plots draw it as the dashed line.
+- a finished run that logged **no evaluation** (its budget was below ``eval_freq``) has no
+  success metric: its cells are ``n/a``, it is left out of the success statistics and the
+  ``n/k`` counts, and the seeds column says how many such runs there are.
 
 Min-max rather than IQR because sweeps here have 2-10 seeds: the range shows every seed, is
 defined with censored (``inf``) values, and needs no interpolation between 3 points.
@@ -184,10 +187,11 @@ def first_line(text: str) -> str:
 def collect_runs(sweep_dir: str | Path) -> pd.DataFrame:
     """One row per run directory in ``DIR/runs``: identity, status, error and metrics.
 
-    Columns: ``run, env, algo, seed, status, error, total_timesteps, steps_to_0.5,
-    steps_to_0.9, final_success, best_success, asymptotic_success, seconds_per_env_step,
-    wall_clock_seconds``. Thresholds a finished run never reached are ``inf``; metrics of
-    runs that did not finish are NaN.
+    Columns: ``run, env, algo, seed, status, error, total_timesteps, evaluations,
+    steps_to_0.5, steps_to_0.9, final_success, best_success, asymptotic_success,
+    seconds_per_env_step, wall_clock_seconds``. Thresholds a finished run never reached are
+    ``inf``; success metrics of a finished run that logged no evaluation (``evaluations`` 0:
+    a budget below ``eval_freq``) and every metric of a run that did not finish are NaN.
 
     :param sweep_dir: the sweep's output directory (``gsrl compare --out``)
     """
@@ -206,19 +210,22 @@ def collect_runs(sweep_dir: str | Path) -> pd.DataFrame:
             row["error"] = first_line((run_dir / "error.txt").read_text())
         if status == "finished":
             summary = json.loads((run_dir / "summary.json").read_text())
+            progress = run_dir / "progress.csv"
+            rates = read_eval_curve(progress)[1] if progress.is_file() else np.zeros(0)
             row["total_timesteps"] = summary.get("total_timesteps", math.nan)
+            evaluations = summary.get("evaluations")  # absent from older summaries
+            row["evaluations"] = len(rates) if evaluations is None else int(evaluations)
+            never = math.inf if row["evaluations"] else math.nan  # not reached / not measured
             for thr in THRESHOLDS:
                 value = summary.get(f"steps_to_{thr:g}")
-                row[f"steps_to_{thr:g}"] = math.inf if value is None else float(value)
+                row[f"steps_to_{thr:g}"] = never if value is None else float(value)
             for key in ("final_success", "best_success", "seconds_per_env_step",
                         "wall_clock_seconds"):
                 value = summary.get(key)
                 row[key] = math.nan if value is None else float(value)
-            progress = run_dir / "progress.csv"
-            rates = read_eval_curve(progress)[1] if progress.is_file() else np.zeros(0)
             row["asymptotic_success"] = asymptotic_success(rates)
         rows.append(row)
-    columns = ["run", "env", "algo", "seed", "status", "error", "total_timesteps",
+    columns = ["run", "env", "algo", "seed", "status", "error", "total_timesteps", "evaluations",
                *[f"steps_to_{t:g}" for t in THRESHOLDS], "final_success", "best_success",
                "asymptotic_success", "seconds_per_env_step", "wall_clock_seconds"]
     return pd.DataFrame(rows, columns=columns)
@@ -242,7 +249,8 @@ def aggregate_runs(runs: pd.DataFrame, envs: Sequence[str] = (), algos: Sequence
     :param runs: :func:`collect_runs` output
     :param envs: preferred env order (e.g. the sweep's ``--envs``)
     :param algos: preferred algo order
-    :return: one row per (env, algo) with ``seeds, finished, failed``, and per metric
+    :return: one row per (env, algo) with ``seeds, finished, failed, evaluated`` (finished
+        seeds with at least one evaluation), and per metric
         ``<m>_median, <m>_min, <m>_max`` (steps to thresholds also ``<m>_reached``),
         ``asymptotic_success_mean/_std``
     """
@@ -253,6 +261,7 @@ def aggregate_runs(runs: pd.DataFrame, envs: Sequence[str] = (), algos: Sequence
         row: dict[str, Any] = {"env": env, "algo": algo, "seeds": len(group),
                                "finished": len(done),
                                "failed": int((group["status"] == "failed").sum()),
+                               "evaluated": int((done["evaluations"] > 0).sum()),
                                "budget_steps": (float(done["total_timesteps"].max())
                                                 if len(done) else math.nan)}
         for thr in THRESHOLDS:
@@ -363,7 +372,7 @@ def summary_markdown(table: pd.DataFrame, runs: pd.DataFrame,
     out = [f"# {title or 'Sweep summary'}", ""]
     out.append("Median [min–max] over finished seeds; steps to a threshold count a seed that "
                "never reached it as later than the budget (`never`), and `n/k` is how many "
-               "of the k finished seeds reached it. Asymptote = mean of each seed's last "
+               "of the k evaluated seeds reached it. Asymptote = mean of each seed's last "
                f"{ASYMPTOTE_EVALS} evaluations, mean ± std over seeds. Wall-clock in ms per "
                "env step (training and evaluation, as run).")
     out.append("")
@@ -375,18 +384,24 @@ def summary_markdown(table: pd.DataFrame, runs: pd.DataFrame,
         seeds = f"{row['finished']}/{row['seeds']}"
         if row["failed"]:
             seeds += f" ({row['failed']} failed)"
+        unevaluated = row["finished"] - row["evaluated"]
+        if unevaluated:
+            seeds += f" ({unevaluated} without evaluation)"
         cells = [str(row["env"]), f"`{row['algo']}`", seeds]
         for thr in THRESHOLDS:
             key = f"steps_to_{thr:g}"
             cell = _cell(row, key, _steps)
-            if row["finished"]:
-                cell += f" {row[f'{key}_reached']}/{row['finished']}"
+            if row["evaluated"]:
+                cell += f" {row[f'{key}_reached']}/{row['evaluated']}"
             cells.append(cell)
         cells += [_cell(row, "final_success", _rate), _cell(row, "best_success", _rate)]
         mean, std = row["asymptotic_success_mean"], row["asymptotic_success_std"]
         cells.append("n/a" if math.isnan(mean) else f"{mean:.2f} ± {std:.2f}")
         cells.append(_cell(row, "seconds_per_env_step", _ms))
         out.append("| " + " | ".join(cells) + " |")
+    if len(table) and (table["finished"] > table["evaluated"]).any():
+        out += ["", "A run *without evaluation* logged none (its budget was below `eval_freq`): "
+                    "its success columns are `n/a`, and it is left out of them."]
     if exploration is not None and len(exploration):
         out += ["", "## Exploration (App. F.5)", "",
                 "Graph nodes and edges after n training episodes, mean ± std over seeds "

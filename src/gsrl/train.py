@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import shutil
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -184,7 +185,8 @@ def check_env_id(env_id: str) -> None:
 
 
 def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
-          echo: bool = True, resume: bool = False) -> RunResult:
+          echo: bool = True, resume: bool = False,
+          announce: Callable[[], None] | None = None) -> RunResult:
     """Train one run and write its directory (see module docstring).
 
     :param config: validated configuration (to resume: the run's own ``config.yaml``, with
@@ -193,6 +195,9 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     :param overwrite: replace an existing run in ``run_dir``
     :param echo: print one line per evaluation
     :param resume: continue the run in ``run_dir`` from its newest usable checkpoint
+    :param announce: called once the configuration, the run directory (or the checkpoint to
+        resume) and the agent are known to be good, just before anything is written: a
+        "started" line printed there is never followed by a bad-input error
     :raises ConfigError: bad config, or nothing to resume
     :raises RunStopped: SIGINT/SIGTERM arrived (a checkpoint was written first), or a NaN/inf
         in an observation, reward, loss or parameter (named, with its step)
@@ -221,6 +226,8 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     agent = build_agent(config)   # bad settings fail here, before anything is written
     model, env = agent.model, agent.env
     config = apply_overrides(config, {"backbone": resolve_backbone(config, env.action_space)})
+    if announce is not None:
+        announce()
     if ckpt is None:
         prepare_run_dir(path, overwrite=overwrite)
     (path / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))

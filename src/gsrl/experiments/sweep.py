@@ -161,6 +161,26 @@ def _fmt_steps(value: Any) -> str:
     return "never" if value is None else f"{float(value) / 1000:.3g}k"
 
 
+def _fmt_rate(value: Any) -> str:
+    return "n/a" if value is None else f"{float(value):.2f}"
+
+
+def done_line(name: str, seconds: float, summary: dict[str, Any]) -> str:
+    """The progress line of a finished run. A run that logged no evaluation (its budget was
+    below ``eval_freq``) has ``None`` for every success metric in its ``summary.json``: not
+    measured, so ``n/a`` (not "never").
+
+    >>> done_line("PointMaze-U__her__0", 3.2, {"evaluations": 0, "final_success": None})
+    'done PointMaze-U__her__0 in 3s: final n/a, best n/a, steps to 0.5 n/a (no evaluation)'
+    """
+    head = f"done {name} in {seconds:.0f}s:"
+    if summary.get("evaluations") == 0 or summary.get("final_success") is None:
+        return f"{head} final n/a, best n/a, steps to 0.5 n/a (no evaluation)"
+    return (f"{head} final {_fmt_rate(summary.get('final_success'))}, best "
+            f"{_fmt_rate(summary.get('best_success'))}, steps to 0.5 "
+            f"{_fmt_steps(summary.get('steps_to_0.5'))}")
+
+
 def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int],
             out: str | Path, steps: int | None = None, sets: Sequence[str] = (),
             algo_sets: Sequence[str] = (), config_file: str | Path | None = None,
@@ -272,12 +292,7 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
             bar.advance(task)
             if outcome.status == "finished":
                 result.finished.append(outcome.name)
-                s = outcome.summary
-                bar.console.print(
-                    f"  done {outcome.name} in {outcome.seconds:.0f}s: final "
-                    f"{s.get('final_success', float('nan')):.2f}, best "
-                    f"{s.get('best_success', float('nan')):.2f}, steps to 0.5 "
-                    f"{_fmt_steps(s.get('steps_to_0.5'))}")
+                bar.console.print(f"  {done_line(outcome.name, outcome.seconds, outcome.summary)}")
             else:
                 result.failed[outcome.name] = outcome.error
                 bar.console.print(f"  [bold red]FAILED[/] {outcome.name}: {outcome.error}")
