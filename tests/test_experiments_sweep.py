@@ -302,3 +302,14 @@ def test_reproduce_leaves_out_missing_algorithms_and_runs_the_rest(
     with pytest.raises(ConfigError, match="none of its algorithms"):
         monkeypatch.setattr(reproduce_module, "algo_unavailable", lambda m, e: "no")
         reproduce_module.reproduce("f5", out=tmp_path / "f5", console=console)
+
+
+def test_progress_lines_keep_tagged_labels(tmp_path: Path, backend: FakeBackend) -> None:
+    """Regression: rich read the ``[paper]`` of ``gsrl[paper]`` as markup and printed
+    ``done PointMaze-U__gsrl__0``, the name of another run."""
+    import io
+
+    buf = io.StringIO()
+    _compare(tmp_path / "sweep", algos=("gsrl[paper]",), seeds=1,
+             console=Console(file=buf, width=200))
+    assert "done PointMaze-U__gsrl[paper]__0" in buf.getvalue()

@@ -84,3 +84,26 @@ def test_explicit_keys_beat_the_variant() -> None:
     c = build_config(None, ["gsrl.variant=ALL"])
     assert c.gsrl.related_fraction == 0.0 and c.gsrl.n_groups == 3
     assert np.isclose(build_config(None, ["gsrl.variant=DISCRETE30"]).gsrl.bins, 30)
+
+
+def test_go_explore_is_wired_for_gsrl_only_when_asked(tmp_path: Path) -> None:
+    from gsrl.baselines.mega import GoExploreWrapper
+
+    for go, wired in ((0.0, False), (0.25, True)):
+        config = build_config(None, [*TINY, "steps=400", "env=PointMaze-U", "algo=gsrl",
+                                     f"gsrl.go_explore={go}"])
+        model = train(config, tmp_path / f"go{go}", echo=False).model
+        hook = getattr(model, "extra_random_prob", None)
+        assert (hook is not None) == wired
+        env = model.get_env().envs[0]
+        chain = []
+        while hasattr(env, "env"):
+            chain.append(env)
+            env = env.env
+        explorers = [w for w in chain if isinstance(w, GoExploreWrapper)]
+        assert len(explorers) == int(wired)
+        if wired:  # 0.25 per step at the reached behaviour goal, capped at 1
+            explorers[0].count = 3
+            assert hook() == 0.75
+            explorers[0].count = 5
+            assert hook() == 1.0

@@ -129,8 +129,11 @@ def make_feed(config: TrainConfig, env: gym.Env, goal_low: Sequence[float] | Non
         phi = UniformDiscretiser(low, high, k)
     except ValueError as exc:
         raise ConfigError(f"discretiser: {exc}") from None
+    certainty: Literal["degree", "good_turing"] = (
+        "good_turing" if config.gsrl.certainty == "good_turing" else "degree")
     if isinstance(env.action_space, spaces.Discrete):
-        graph = TransitionGraph("discrete", n_actions=int(env.action_space.n))
+        graph = TransitionGraph("discrete", n_actions=int(env.action_space.n),
+                                certainty=certainty)
         return GraphFeed(phi, graph, discrete_actions=True)
     degree = config.gsrl.max_degree
     if degree == 0:
@@ -140,7 +143,7 @@ def make_feed(config: TrainConfig, env: gym.Env, goal_low: Sequence[float] | Non
             raise ConfigError("gsrl.max_degree=-1 needs the env's max_step (largest goal "
                               "change per step); give gsrl.max_degree explicitly instead")
         degree = phi.max_degree(max_step)
-    return GraphFeed(phi, TransitionGraph("continuous", max_degree=degree),
+    return GraphFeed(phi, TransitionGraph("continuous", max_degree=degree, certainty=certainty),
                      discrete_actions=False)
 
 
@@ -188,7 +191,17 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
                                  eps_decay_labels=g.epsilon_labels, seed=config.seed)
         mode: Literal["uncertain", "neighbour"] = (
             "neighbour" if g.group_mode == "neighbour" else "uncertain")
-        proposer = GSRLProposer(feed, selector, mode, g.n_groups, g.selector_steps)
+        last: Literal["always", "boundary"] = (
+            "boundary" if g.last_candidate == "boundary" else "always")
+        reach = None
+        if g.reachable:  # beyond the paper: MEGA's reachability cutoff
+            e = config.mega
+            steps = base.spec.max_episode_steps if base.spec and base.spec.max_episode_steps \
+                else 200
+            reach = AdaptiveCutoff(e.initial_cutoff, config.gamma, int(steps), e.cutoff_low,
+                                   e.cutoff_high, e.cutoff_window)
+        proposer = GSRLProposer(feed, selector, mode, g.n_groups, g.selector_steps,
+                                novelty=g.novelty, last=last, reach=reach)
         buffer_class = RelatedHerReplayBuffer
         buffer_kwargs = {"feed": feed, "related_fraction": g.related_fraction,
                          "related_anchor": g.related_anchor}
@@ -226,6 +239,9 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
             env = GoExploreWrapper(env, config.mega.go_explore, proposer.report_reached)
             proposer.outcomes_from_wrapper = True  # success = reached at any step (mrl)
             go_explore.append(env)
+        if config.algo == "gsrl" and config.gsrl.go_explore > 0:  # beyond the paper
+            env = GoExploreWrapper(env, config.gsrl.go_explore)
+            go_explore.append(env)
         hooks.append(EpisodeEndHook(env))
         return Monitor(hooks[-1])
 
@@ -243,7 +259,7 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
     except MemoryError as exc:
         raise ConfigError(f"buffer_size={config.buffer_size}: cannot allocate the replay "
                           f"buffer ({exc or 'out of memory'})") from None
-    if go_explore:  # MEGA: random actions once the behaviour goal has been reached
+    if go_explore:  # MEGA, GSRL: random actions once the behaviour goal has been reached
         model.extra_random_prob = go_explore[0].random_prob  # type: ignore[attr-defined]
     value_fn = value_function(model, levels)
     proposer.set_value_function(value_fn)

@@ -42,6 +42,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "DISCRETE30": {"bins": 30},
     "ALL": {"related_fraction": 0.0},
     "RELATED": {"related_fraction": 1.0},
+    # the paper's algorithm (Sec. 3 as DESIGN.md reads it): every beyond-the-paper key off
+    "paper": {"group_mode": "uncertain", "n_groups": 3, "certainty": "degree",
+              "novelty": 0.0, "last_candidate": "always", "go_explore": 0.0,
+              "reachable": False},
 }
 
 
@@ -65,7 +69,8 @@ class GSRLConfig:
 
     variant: str = "UNCERT3"
     """ablation preset (sets the keys below unless given explicitly): NOGroup, UNCERT2,
-    UNCERT3, UNCERT4, NEIGH3, DISCRETE10, DISCRETE20, DISCRETE30, ALL, RELATED"""
+    UNCERT3, UNCERT4, NEIGH3, DISCRETE10, DISCRETE20, DISCRETE30, ALL, RELATED; paper = the
+    paper's algorithm, every beyond-the-paper key below at its paper value"""
     bins: int = 20
     """K: uniform bins per goal dimension of the discretiser (F.3: 20)"""
     group_mode: str = "uncertain"
@@ -97,6 +102,20 @@ class GSRLConfig:
     """selector gradient steps after each new label (Alg. 1 line 18)"""
     epsilon_labels: int = 50
     """labels over which the selector's epsilon-greedy decays from 1 to 0.05"""
+    certainty: str = "degree"
+    """beyond the paper: degree (Def. 1: out-degree / distinct actions, the paper) or
+    good_turing (uncertainty = round(|A| * share of successors seen once))"""
+    novelty: float = 0.0
+    """beyond the paper: goal score V(s, g*) - novelty * log(1 + visits); 0 = Eq. (4)"""
+    last_candidate: str = "always"
+    """beyond the paper: s_last is a goal candidate always (the paper) or only while on the
+    boundary (boundary)"""
+    go_explore: float = 0.0
+    """beyond the paper: extra random-action probability per step at the reached behaviour
+    goal (MEGA's go-explore: 0.1); 0 = the paper"""
+    reachable: bool = False
+    """beyond the paper: goal candidates only where V(s_0, g) >= MEGA's adaptive cutoff
+    (its mega.initial_cutoff / cutoff_low / cutoff_high / cutoff_window); false = the paper"""
 
 
 @dataclass
@@ -352,6 +371,10 @@ class TrainConfig:
         _check_choice("gsrl.variant", g.variant, tuple(VARIANTS))
         _check_choice("gsrl.group_mode", g.group_mode, ("uncertain", "neighbour"))
         _check_choice("gsrl.related_anchor", g.related_anchor, ("last", "episode"))
+        _check_choice("gsrl.certainty", g.certainty, ("degree", "good_turing"))
+        _check_choice("gsrl.last_candidate", g.last_candidate, ("always", "boundary"))
+        _check_range("gsrl.novelty", g.novelty, low=0.0)
+        _check_range("gsrl.go_explore", g.go_explore, low=0.0, high=1.0)
         _check_range("gsrl.bins", g.bins, low=2)
         _check_range("gsrl.n_groups", g.n_groups, low=1)
         _check_range("gsrl.max_degree", g.max_degree, low=-1)

@@ -7,6 +7,9 @@ up to date incrementally, so adding a transition is O(1) amortised:
 - out- and in-neighbour sets (self-loops included, as in the paper's logs);
 - certainty ``cert(s)`` (Def. 1): the number of distinct actions taken from ``s`` (discrete
   actions, exact) or the out-degree of ``s`` (continuous actions, the paper's approximation);
+  or, beyond the paper (``certainty="good_turing"``), ``|A|`` times one minus the Good-Turing
+  estimate of the chance that the next transition from ``s`` finds a successor never seen
+  (see :meth:`TransitionGraph.missing_mass`), which a cell against a wall can also reach;
 - the boundary ``dG`` (App. A, Fig. 7): nodes with uncertainty ``|A| - cert(s) > 0``;
 - a visit count per node;
 - a representative per node: the latest full observation whose achieved goal fell in the cell,
@@ -70,6 +73,12 @@ class TransitionGraph:
         ``"continuous"`` (certainty = out-degree, Def. 1's approximation).
     :param n_actions: ``|A|`` for discrete mode, ``>= 1``.
     :param max_degree: ``|A|`` for continuous mode, ``>= 1``.
+    :param certainty: ``"degree"`` (Def. 1 as above, the paper) or ``"good_turing"`` (beyond
+        the paper): ``uncertainty(s) = round(|A| * M(s))`` with ``M(s) = n_1(s) / n(s)`` the
+        Good-Turing missing mass of ``s``'s successors (``n(s)`` transitions from ``s``,
+        ``n_1(s)`` successors seen exactly once; ``M = 1`` before any transition). A node then
+        leaves the boundary once new successors have become rare (``M < 1 / (2|A|)``), even
+        when walls cap its out-degree below ``|A|``, and comes back if one turns up.
     :raises ValueError: on an unknown mode or a missing/invalid ``|A|``.
     """
 
@@ -78,6 +87,7 @@ class TransitionGraph:
         mode: Literal["discrete", "continuous"],
         n_actions: int | None = None,
         max_degree: int | None = None,
+        certainty: Literal["degree", "good_turing"] = "degree",
     ) -> None:
         if mode == "discrete":
             size = n_actions
@@ -92,8 +102,13 @@ class TransitionGraph:
         self.mode: Literal["discrete", "continuous"] = mode
         self.n_actions: int | None = int(n_actions) if n_actions is not None else None
         self.max_degree: int | None = int(max_degree) if max_degree is not None else None
+        if certainty not in ("degree", "good_turing"):
+            raise ValueError(f"certainty must be 'degree' or 'good_turing', got {certainty!r}")
         self._size_a = int(size)
         self._discrete = mode == "discrete"
+        self.certainty_mode: Literal["degree", "good_turing"] = certainty
+        self._good_turing = certainty == "good_turing"
+        self._succ: dict[int, dict[int, int]] = {}  # good_turing: u -> {v: transitions u->v}
 
         # Per node, keyed by cell id (dict membership == node membership).
         self._index: dict[int, int] = {}  # cell id -> dense index
@@ -109,6 +124,8 @@ class TransitionGraph:
         self._cells = np.zeros(self._capacity, dtype=np.int64)
         self._cert = np.zeros(self._capacity, dtype=np.int64)
         self._visits = np.zeros(self._capacity, dtype=np.int64)
+        self._n_from = np.zeros(self._capacity, dtype=np.int64)  # good_turing: n(s)
+        self._n_once = np.zeros(self._capacity, dtype=np.int64)  # good_turing: n_1(s)
         self._has_obs = np.zeros(self._capacity, dtype=np.bool_)
         self._has_ag = np.zeros(self._capacity, dtype=np.bool_)
         self._obs: np.ndarray | None = None  # (capacity, obs_dim), allocated on first obs
@@ -185,7 +202,9 @@ class TransitionGraph:
             out_u.add(v)
             self._in[v].add(u)
             self._n_edges += 1
-        if self._discrete:
+        if self._good_turing:
+            self._count_successor(u, iu, v, 1)
+        elif self._discrete:
             acts = self._actions[u]
             a = int(action_key)  # type: ignore[arg-type]  # checked above
             if a not in acts:
@@ -266,6 +285,21 @@ class TransitionGraph:
         :raises KeyError: if ``u`` is not a node.
         """
         return int(self._cert[self._index[int(u)]])
+
+    def missing_mass(self, u: int) -> float:
+        """Good-Turing estimate ``M(u) = n_1(u) / n(u)`` of the probability that the next
+        transition from ``u`` reaches a successor not seen from ``u`` before (``n_1``:
+        successors seen exactly once, ``n``: transitions from ``u``); 1.0 before the first.
+        Kept up to date in ``certainty="good_turing"`` mode only.
+
+        :raises KeyError: if ``u`` is not a node.
+        :raises ValueError: in ``certainty="degree"`` mode.
+        """
+        if not self._good_turing:
+            raise ValueError("missing_mass needs a graph built with certainty='good_turing'")
+        iu = self._index[int(u)]
+        n = int(self._n_from[iu])
+        return 1.0 if n == 0 else float(self._n_once[iu]) / n
 
     def uncertainty(self, u: int) -> int:
         """``max(|A| - cert(u), 0)``: the number of untaken candidate actions (Sec. 3.1).
@@ -461,8 +495,15 @@ class TransitionGraph:
             ).reshape(-1, 2)
         else:
             actions = np.zeros((0, 2), dtype=np.int64)
+        counts = None
+        if self._good_turing:
+            edges = self.edges()
+            counts = np.fromiter((self._succ[u][v] for u, v in edges.tolist()),
+                                 dtype=np.int64, count=len(edges))
         return {
             "mode": self.mode,
+            "certainty": self.certainty_mode,
+            "successor_counts": counts,
             "n_actions": self.n_actions,
             "max_degree": self.max_degree,
             "cells": self._cells[:n].copy(),
@@ -483,18 +524,24 @@ class TransitionGraph:
         :param state: the snapshot.
         :returns: the graph, equal in every query to the one snapshotted.
         """
-        g = cls(state["mode"], n_actions=state["n_actions"], max_degree=state["max_degree"])
+        g = cls(state["mode"], n_actions=state["n_actions"], max_degree=state["max_degree"],
+                certainty=state.get("certainty", "degree"))
         cells = np.asarray(state["cells"], dtype=np.int64)
         for c in cells.tolist():
             g._new_node(c)
-        for u, v in np.asarray(state["edges"], dtype=np.int64).reshape(-1, 2).tolist():
+        edges = np.asarray(state["edges"], dtype=np.int64).reshape(-1, 2).tolist()
+        counts = state.get("successor_counts")
+        counts = [1] * len(edges) if counts is None else np.asarray(counts).tolist()
+        for (u, v), n in zip(edges, counts, strict=True):
             if v not in g._out[u]:
                 g._out[u].add(v)
                 g._in[v].add(u)
                 g._n_edges += 1
-                if not g._discrete:
+                if g._good_turing:
+                    g._count_successor(u, g._index[u], v, int(n))
+                elif not g._discrete:
                     g._bump_certainty(u, g._index[u])
-        if g._discrete:
+        if g._discrete and not g._good_turing:
             for u, a in np.asarray(state["actions"], dtype=np.int64).reshape(-1, 2).tolist():
                 if a not in g._actions[u]:
                     g._actions[u].add(a)
@@ -523,6 +570,8 @@ class TransitionGraph:
         self._in[u] = set()
         if self._discrete:
             self._actions[u] = set()
+        if self._good_turing:
+            self._succ[u] = {}
         self._cells[iu] = u
         # cert = 0 < |A|: a new node is on the boundary.
         self._boundary.add(u)
@@ -533,6 +582,27 @@ class TransitionGraph:
         c = int(self._cert[iu]) + 1
         self._cert[iu] = c
         if c == self._size_a:  # uncertainty reaches 0: leave the boundary (exactly once)
+            self._boundary.discard(u)
+            self._boundary_cache = None
+
+    def _count_successor(self, u: int, iu: int, v: int, n: int) -> None:
+        """Good-Turing mode: ``n`` more transitions ``u -> v``; update ``n(u)``, ``n_1(u)``,
+        ``cert(u) = |A| - round(|A| * n_1 / n)`` and ``u``'s boundary membership."""
+        succ = self._succ[u]
+        before = succ.get(v, 0)
+        after = before + n
+        succ[v] = after
+        self._n_once[iu] += int(after == 1) - int(before == 1)
+        total = int(self._n_from[iu]) + n
+        self._n_from[iu] = total
+        a = self._size_a
+        unc = min((2 * a * int(self._n_once[iu]) + total) // (2 * total), a)  # round half up
+        self._cert[iu] = a - unc
+        on = u in self._boundary
+        if unc > 0 and not on:
+            self._boundary.add(u)
+            self._boundary_cache = None
+        elif unc == 0 and on:
             self._boundary.discard(u)
             self._boundary_cache = None
 
@@ -547,6 +617,8 @@ class TransitionGraph:
         self._cells = grow(self._cells)
         self._cert = grow(self._cert)
         self._visits = grow(self._visits)
+        self._n_from = grow(self._n_from)
+        self._n_once = grow(self._n_once)
         self._has_obs = grow(self._has_obs, False)
         self._has_ag = grow(self._has_ag, False)
         if self._obs is not None:

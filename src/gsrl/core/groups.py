@@ -46,6 +46,7 @@ __all__ = [
     "divide_by_uncertainty",
     "group_candidates",
     "group_features",
+    "novelty_scores",
 ]
 
 #: Column order of :func:`group_features`.
@@ -170,8 +171,10 @@ def _lookup(nodes: np.ndarray, values: np.ndarray, group: np.ndarray) -> np.ndar
     return values[pos]
 
 
-def best_in_group(group: np.ndarray, nodes: np.ndarray, values: np.ndarray) -> int:
-    """Eq. (4): the node of ``group`` with the highest value.
+def best_in_group(group: np.ndarray, nodes: np.ndarray, values: np.ndarray,
+                  with_last: bool = True) -> int:
+    """Eq. (4): the node of ``group`` with the highest value (or any score aligned the same
+    way, e.g. :func:`novelty_scores`).
 
     Ties go to the first in group order (boundary nodes before the appended ``s_last``).
     Non-finite values are treated as ``-inf``; if none is finite, ``s_last`` (the group's last
@@ -180,14 +183,42 @@ def best_in_group(group: np.ndarray, nodes: np.ndarray, values: np.ndarray) -> i
     :param group: one group (int64 array).
     :param nodes: sorted node ids ``values`` is aligned with (:func:`group_candidates`).
     :param values: float values aligned with ``nodes``.
+    :param with_last: ``False`` (beyond the paper): the appended ``s_last`` is a candidate only
+        when the group has no other member.
     :returns: the chosen cell id ``g_e``.
     """
     group = np.asarray(group, dtype=np.int64)
     v = _lookup(np.asarray(nodes, dtype=np.int64), np.asarray(values, dtype=np.float64), group)
+    if not with_last and group.size > 1:
+        v = v.copy()
+        v[-1] = -np.inf
     finite = np.isfinite(v)
     if not finite.any():
         return int(group[-1])
     return int(group[np.argmax(np.where(finite, v, -np.inf))])
+
+
+def novelty_scores(values: np.ndarray, visits: np.ndarray, weight: float) -> np.ndarray:
+    """Beyond the paper: the value of Eq. (4) minus a count-based novelty penalty,
+
+        score(s) = V(s, g*) - weight * log(1 + visits(s)),
+
+    so a cell the agent has already visited ``e^k`` times more often must be worth ``k *
+    weight`` more steps (values in the -1-per-step convention) to be chosen. ``weight = 0`` is
+    Eq. (4) unchanged.
+
+    :param values: ``V(s, g*)`` aligned with the candidates.
+    :param visits: visit counts aligned with the same candidates, ``>= 0``.
+    :param weight: ``>= 0``.
+    :returns: float64 scores aligned with ``values`` (non-finite values stay non-finite).
+    """
+    v = np.asarray(values, dtype=np.float64)
+    n = np.asarray(visits, dtype=np.float64)
+    if v.shape != n.shape:
+        raise ValueError(f"values shape {v.shape} != visits shape {n.shape}")
+    if weight < 0 or (n < 0).any():
+        raise ValueError("novelty weight and visit counts must be >= 0")
+    return v if weight == 0 else v - float(weight) * np.log1p(n)
 
 
 def _mean_capped_hops(group: np.ndarray, hops: dict[int, int], cap: int) -> float:

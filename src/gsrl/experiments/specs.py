@@ -8,9 +8,13 @@ directories, rows and curves, e.g. ``gsrl[NEIGH3]``. What a variant changes come
 
     --algos gsrl,gsrl[NEIGH3] --set-algo gsrl[NEIGH3]:gsrl.variant=NEIGH3
 
+A ``gsrl`` tag that names a ``gsrl.variant`` (``gsrl[paper]``, ``gsrl[NEIGH3]``, ...) sets that
+variant by itself, so ``--algos gsrl,gsrl[paper]`` runs today's GSRL beside the paper's.
+
 Overrides of one run apply in this order (later wins): ``threads=1`` (the sweep's default:
 one torch thread per worker), the global ``--set`` items, ``--set-algo NAME:...``,
-``--set-algo NAME[TAG]:...``; ``progress_bar=false`` always comes last.
+``gsrl.variant=TAG`` (a ``gsrl`` tag naming a variant), ``--set-algo NAME[TAG]:...``;
+``progress_bar=false`` always comes last.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from gsrl.config import ConfigError
+from gsrl.config import VARIANTS, ConfigError
 
 _LABEL = re.compile(r"^(?P<name>[A-Za-z0-9_-]+)(?:\[(?P<tag>[A-Za-z0-9_.=+-]+)\])?$")
 
@@ -59,6 +63,19 @@ def base_algo(label: str) -> str:
         raise ConfigError(f"algorithm label {label!r} is not NAME or NAME[TAG] (e.g. gsrl, "
                           "gsrl[NEIGH3]; letters, digits, _ and -)")
     return match.group("name")
+
+
+def label_variant(label: str) -> tuple[str, ...]:
+    """``("gsrl.variant=TAG",)`` for a ``gsrl[TAG]`` label whose tag names a GSRL variant
+    (:data:`gsrl.config.VARIANTS`), else ``()``.
+
+    >>> label_variant("gsrl[paper]"), label_variant("gsrl[fast]"), label_variant("her[paper]")
+    (('gsrl.variant=paper',), (), ())
+    """
+    match = _LABEL.match(label)
+    if match is None or match.group("name") != "gsrl" or match.group("tag") not in VARIANTS:
+        return ()
+    return (f"gsrl.variant={match.group('tag')}",)
 
 
 def parse_algo_sets(items: Sequence[str], labels: Sequence[str]) -> dict[str, list[str]]:
@@ -143,6 +160,7 @@ def plan_runs(envs: Sequence[str], algos: Sequence[str], seeds: Sequence[int],
         for label in algos:
             method = base_algo(label)
             run_sets = (*SWEEP_DEFAULT_SETS, *sets, *per_algo.get(method, []),
+                        *label_variant(label),
                         *(per_algo.get(label, []) if label != method else []),
                         *SWEEP_FINAL_SETS)
             for seed in seeds:

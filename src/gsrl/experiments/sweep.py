@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from gsrl.config import ConfigError, build_config, load_yaml, parse_set_options
@@ -292,10 +293,13 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
             bar.advance(task)
             if outcome.status == "finished":
                 result.finished.append(outcome.name)
-                bar.console.print(f"  {done_line(outcome.name, outcome.seconds, outcome.summary)}")
+                # run names hold labels such as gsrl[paper]: not rich markup
+                bar.console.print(f"  {done_line(outcome.name, outcome.seconds, outcome.summary)}",
+                                  markup=False)
             else:
                 result.failed[outcome.name] = outcome.error
-                bar.console.print(f"  [bold red]FAILED[/] {outcome.name}: {outcome.error}")
+                bar.console.print(f"  [bold red]FAILED[/] {escape(outcome.name)}: "
+                                  f"{escape(str(outcome.error))}")
 
         if backend == "ray":
             run_ray(jobs, n_workers, on_done, address=address)

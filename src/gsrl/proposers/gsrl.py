@@ -10,6 +10,15 @@ Per episode, reading like Algorithm 1 (the numbers are its lines):
 - 4: the behaviour goal ``g_{e+1}`` is the representative achieved goal of the highest-value
   state of the chosen group (Eq. 4), values from the critic in one batched pass.
 
+Beyond the paper (``docs/implementation_details.md``), two switches of the goal choice:
+``novelty`` > 0 scores candidates by value minus ``novelty * log(1 + visits)``
+(:func:`~gsrl.core.groups.novelty_scores`) instead of value alone, and ``last="boundary"``
+keeps ``s_last`` a candidate only while it is still on the boundary (it stays appended to every
+group, so the selector's features are unchanged); and with a ``reach`` cutoff (MEGA's
+:class:`~gsrl.baselines.mega.AdaptiveCutoff`) only candidates the critic deems reachable from
+the episode's start, ``V(s_0, g) >= cutoff``, are scored (the most reachable one when none is),
+the cutoff following the agent's success on its own behaviour goals.
+
 Both happen in :meth:`GSRLProposer.choose`, called by the env wrapper at ``reset()``, after the
 graph feed has recorded every transition of the finished episode.
 """
@@ -17,11 +26,18 @@ graph feed has recorded every transition of the finished episode.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
-from gsrl.core.groups import best_in_group, divide_boundary, group_candidates, group_features
+from gsrl.baselines.mega import AdaptiveCutoff
+from gsrl.core.groups import (
+    best_in_group,
+    divide_boundary,
+    group_candidates,
+    group_features,
+    novelty_scores,
+)
 from gsrl.core.hindsight import group_label, highest_value_node, hindsight_optimal_goal
 from gsrl.proposers.base import GoalProposer
 from gsrl.proposers.graph_feed import GraphFeed
@@ -48,14 +64,28 @@ class GSRLProposer(GoalProposer):
     :param group_mode: ``"uncertain"`` (UNCERT-N) or ``"neighbour"`` (NEIGH-N)
     :param n_groups: N; 1 = NOGroup
     :param selector_steps: selector gradient steps after each new label
+    :param novelty: weight of the count-based novelty penalty of the goal score (0 = Eq. 4)
+    :param last: ``"always"`` (the paper: ``s_last`` is a candidate of every group) or
+        ``"boundary"`` (only while ``s_last`` is on the boundary)
+    :param reach: reachability cutoff on ``V(s_0, g)`` (None: every candidate, the paper)
     """
 
     name = "gsrl"
 
     def __init__(self, feed: GraphFeed, selector: GroupSelector,
                  group_mode: Literal["uncertain", "neighbour"] = "uncertain",
-                 n_groups: int = 3, selector_steps: int = 4):
+                 n_groups: int = 3, selector_steps: int = 4, novelty: float = 0.0,
+                 last: Literal["always", "boundary"] = "always",
+                 reach: AdaptiveCutoff | None = None):
         super().__init__()
+        if novelty < 0:
+            raise ValueError(f"novelty must be >= 0, got {novelty}")
+        if last not in ("always", "boundary"):
+            raise ValueError(f"last must be 'always' or 'boundary', got {last!r}")
+        self.novelty = float(novelty)
+        self.last = last
+        self.reach = reach
+        self._chose = False  # this episode's goal was scored (its outcome trains the cutoff)
         self.feed = feed
         self.selector = selector
         self.group_mode = group_mode
@@ -77,6 +107,22 @@ class GSRLProposer(GoalProposer):
         goals = np.repeat(np.asarray(goal, dtype=np.float64)[None, :], nodes.size, axis=0)
         return np.asarray(self.value_fn(obs, ag, goals), dtype=np.float64)
 
+    def reach_values(self, nodes: np.ndarray, observation: dict[str, np.ndarray]) -> np.ndarray:
+        """``V(s_0, g)`` for the representative goal ``g`` of each node: how reachable it
+        is from the episode's start (one batched pass)."""
+        if self.value_fn is None or nodes.size == 0:
+            return np.zeros(nodes.size)
+        _obs, goals = self.feed.graph.representatives(nodes)
+        n = nodes.size
+        obs = np.repeat(np.asarray(observation["observation"], np.float64)[None], n, axis=0)
+        ag = np.repeat(np.asarray(observation["achieved_goal"], np.float64)[None], n, axis=0)
+        return np.asarray(self.value_fn(obs, ag, goals), dtype=np.float64)
+
+    def episode_end(self, info: dict[str, Any]) -> None:
+        if self.reach is not None and self._chose:
+            self.reach.record(float(int(info.get("behaviour_goal_reached_at", -1)) >= 0))
+        self._chose = False
+
     # ------------------------------------------------------------------ Alg. 1
     def choose(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         self.stats = {}
@@ -92,7 +138,18 @@ class GSRLProposer(GoalProposer):
         values = self.node_values(nodes, target)
         features = group_features(groups, graph, values, s_last, start, nodes=nodes)
         selected = self.selector.select(features) if self.n_groups > 1 else 0
-        goal_cell = best_in_group(groups[selected], nodes, values)  # line 4, Eq. (4)
+        scores = novelty_scores(values, graph.visit_counts(nodes), self.novelty)
+        if self.reach is not None and self.value_fn is not None:
+            v0 = self.reach_values(nodes, observation)
+            cutoff = self.reach.update(float(v0.min()))
+            reachable = v0 >= cutoff
+            # unreachable candidates rank below every reachable one, by reachability
+            scores = np.where(reachable, scores, -1e9 + v0)
+            self.stats.update({"goal/cutoff": cutoff,
+                               "goal/reachable": float(reachable.mean())})
+            self._chose = True
+        with_last = self.last == "always" or graph.in_boundary(s_last)
+        goal_cell = best_in_group(groups[selected], nodes, scores, with_last)  # line 4, Eq. (4)
         self.snapshot = EpisodeSnapshot(start, boundary, groups, features, selected, target)
         self.stats.update({"goal/group": float(selected), "goal/epsilon": self.selector.epsilon,
                            "goal/value": float(values[np.searchsorted(nodes, goal_cell)])})

@@ -1,0 +1,106 @@
+"""Beyond-the-paper pieces of the core (docs/implementation_details.md): the Good-Turing
+certainty of the graph and the count-based novelty score of the goal choice, against
+hand-computed answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gsrl.core.graph import TransitionGraph
+from gsrl.core.groups import best_in_group, novelty_scores
+
+
+def _gt(size: int = 9) -> TransitionGraph:
+    return TransitionGraph("continuous", max_degree=size, certainty="good_turing")
+
+
+def test_missing_mass_and_uncertainty_by_hand() -> None:
+    g = _gt()
+    g.add_node(0)
+    assert g.missing_mass(0) == 1.0 and g.uncertainty(0) == 9 and g.in_boundary(0)
+    g.add_transition(0, 0)  # n=1, n1=1: M = 1, unc = round(9) = 9
+    assert g.missing_mass(0) == 1.0 and g.uncertainty(0) == 9
+    g.add_transition(0, 0)  # successor 0 seen twice: n1=0 -> M = 0, off the boundary
+    assert g.missing_mass(0) == 0.0 and g.uncertainty(0) == 0 and not g.in_boundary(0)
+    g.add_transition(0, 1)  # n=3, n1=1: M = 1/3, unc = round(3) = 3, back on the boundary
+    assert g.missing_mass(0) == pytest.approx(1 / 3) and g.uncertainty(0) == 3
+    assert g.in_boundary(0) and g.certainty(0) == 6
+    for _ in range(9):  # n=12, n1=1: 9/12 = 0.75 -> round half up 1
+        g.add_transition(0, 0)
+    assert g.uncertainty(0) == 1
+    for _ in range(7):  # n=19, n1=1: 9/19 = 0.47 -> 0: new successors have become rare
+        g.add_transition(0, 0)
+    assert g.uncertainty(0) == 0 and not g.in_boundary(0)
+    assert 0 not in g.boundary_array()
+
+
+def test_a_cell_against_a_wall_leaves_the_boundary_only_with_good_turing() -> None:
+    """A corner cell has 4 free successors (itself and 3 neighbours) of |A| = 9: its
+    out-degree never reaches 9, so Def. 1 keeps it on the boundary forever (the trap of the
+    issue); the Good-Turing estimate lets it go once every successor has been seen twice."""
+    graphs = {m: TransitionGraph("continuous", max_degree=9, certainty=m)
+              for m in ("degree", "good_turing")}
+    for g in graphs.values():
+        for _ in range(50):
+            for v in (0, 1, 10, 11):
+                g.add_transition(0, v)
+    assert graphs["degree"].uncertainty(0) == 5 and graphs["degree"].in_boundary(0)
+    assert graphs["good_turing"].uncertainty(0) == 0
+    assert not graphs["good_turing"].in_boundary(0)
+    # the unexplored neighbours stay on the boundary in both
+    for g in graphs.values():
+        assert {1, 10, 11} <= set(g.boundary)
+
+
+def test_good_turing_discrete_mode_counts_successors_not_actions() -> None:
+    g = TransitionGraph("discrete", n_actions=4, certainty="good_turing")
+    g.add_transition(0, 1, action_key=0)
+    g.add_transition(0, 1, action_key=1)  # two actions, one successor seen twice
+    assert g.missing_mass(0) == 0.0 and not g.in_boundary(0)
+    with pytest.raises(ValueError, match="good_turing"):
+        TransitionGraph("discrete", n_actions=4).missing_mass(0)
+
+
+def test_good_turing_state_round_trip_keeps_counts() -> None:
+    g = _gt()
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        u, v = (int(x) for x in rng.integers(0, 6, size=2))
+        g.add_transition(u, v)
+    h = TransitionGraph.from_state_dict(g.state_dict())
+    assert h.certainty_mode == "good_turing"
+    for u in g.nodes().tolist():
+        assert h.missing_mass(u) == g.missing_mass(u)
+        assert h.uncertainty(u) == g.uncertainty(u)
+    np.testing.assert_array_equal(h.boundary_array(), g.boundary_array())
+    h.add_transition(0, 99)  # and it goes on counting the same way
+    g.add_transition(0, 99)
+    assert h.uncertainty(0) == g.uncertainty(0)
+
+
+def test_unknown_certainty_is_an_error() -> None:
+    with pytest.raises(ValueError, match="certainty"):
+        TransitionGraph("continuous", max_degree=9, certainty="visits")  # type: ignore[arg-type]
+
+
+def test_novelty_scores_by_hand() -> None:
+    values = np.array([-10.0, -12.0, -np.inf])
+    visits = np.array([np.e**4 - 1, 0.0, 3.0])
+    np.testing.assert_allclose(novelty_scores(values, visits, 0.0), values)
+    got = novelty_scores(values, visits, 1.0)
+    np.testing.assert_allclose(got[:2], [-14.0, -12.0])
+    assert got[2] == -np.inf
+    with pytest.raises(ValueError):
+        novelty_scores(values, visits, -1.0)
+    with pytest.raises(ValueError):
+        novelty_scores(values, visits[:2], 1.0)
+
+
+def test_best_in_group_without_s_last() -> None:
+    nodes = np.array([1, 2, 7])
+    values = np.array([-5.0, -3.0, -1.0])
+    group = np.array([1, 2, 7])  # 7 is the appended s_last, the best
+    assert best_in_group(group, nodes, values) == 7
+    assert best_in_group(group, nodes, values, with_last=False) == 2
+    assert best_in_group(np.array([7]), nodes, values, with_last=False) == 7  # only s_last
