@@ -54,6 +54,7 @@ RANGES: dict[str, tuple[float | None, bool, float | None, bool]] = {
     "gsrl.bins": (2, False, None, False), "gsrl.n_groups": (1, False, None, False),
     "gsrl.max_degree": (-1, False, None, False), "gsrl.related_fraction": (0, False, 1, False),
     "gsrl.novelty": (0, False, None, False), "gsrl.go_explore": (0, False, 1, False),
+    "gsrl.explored_quantile": (0, False, 1, False), "gsrl.reach_hops": (1, False, None, False),
     "gsrl.selector_lr": (0, True, None, False), "gsrl.selector_l2": (0, False, None, False),
     "gsrl.selector_embed_dim": (1, False, None, False),
     "gsrl.selector_hidden": (1, False, None, False),
@@ -95,6 +96,7 @@ CHOICES = {
                      "DISCRETE20", "DISCRETE30", "ALL", "RELATED"),
     "gsrl.group_mode": ("uncertain", "neighbour"), "gsrl.related_anchor": ("last", "episode"),
     "gsrl.certainty": ("degree", "good_turing"), "gsrl.last_candidate": ("always", "boundary"),
+    "gsrl.reach": ("none", "value", "hops"),
     "cher.proximity": ("desired", "achieved"),
     "device": ("auto", "cpu", "cuda", "cuda:0", "cuda:3", "mps"),
 }

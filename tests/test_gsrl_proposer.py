@@ -214,3 +214,28 @@ def test_the_reach_cutoff_learns_from_behaviour_goal_outcomes() -> None:
     p.propose(_reset_obs((0.5, 0.5)))
     # the min candidate value (-10, cell 5) lowers min_cutoff; the cutoff drops by 1 to -4
     assert p.stats["goal/cutoff"] == -4.0
+
+
+def test_the_least_explored_part_of_the_group() -> None:
+    # visits: cell 0: 1, cells 1-4: 2, cell 5: 1, the dead end (s_last, cell 2): 102.
+    # quantile 0: only the least visited (cells 0 and 5, V = -2 and -3): cell 0
+    p = _dead_end_proposer("degree", 0.0, "always")
+    p.explored_quantile = 0.0
+    assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [0.5, 0.5]
+    # the median (2): cells 0, 1, 3, 4, 5; cells 1 and 3 (V = -1) tie, the first wins
+    p = _dead_end_proposer("degree", 0.0, "always")
+    p.explored_quantile = 0.5
+    assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [1.5, 0.5]
+
+
+def test_the_hop_cutoff_keeps_goals_near_the_start_on_the_graph() -> None:
+    from gsrl.core.curriculum import HopCutoff
+
+    # the start (0.5, 0.5) is cell 0; cell x is x hops away along the walk. Radius 1: cells
+    # 0 and 1; cell 1 (V = -1) beats cell 0 (V = -2) and the dead end (cell 2, 2 hops)
+    p = _dead_end_proposer("degree", 0.0, "always", HopCutoff(initial=1, floor=1))
+    assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [1.5, 0.5]
+    assert p.stats["goal/cutoff"] == -1.0
+    # radius 3: the dead end (V = 0) is in reach again
+    p = _dead_end_proposer("degree", 0.0, "always", HopCutoff(initial=3))
+    assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [2.5, 0.5]

@@ -33,6 +33,7 @@ from gsrl.baselines.goalgan import LSGAN, GoalGANProposer
 from gsrl.baselines.map import LandmarkPlanner, PlannerWrapper, planner_from_config, pool_hook
 from gsrl.baselines.mega import AdaptiveCutoff, GoExploreWrapper, MEGAProposer
 from gsrl.config import ConfigError, TrainConfig
+from gsrl.core.curriculum import HopCutoff
 from gsrl.core.discretiser import UniformDiscretiser
 from gsrl.core.graph import TransitionGraph
 from gsrl.core.groups import N_GROUP_FEATURES
@@ -193,15 +194,19 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
             "neighbour" if g.group_mode == "neighbour" else "uncertain")
         last: Literal["always", "boundary"] = (
             "boundary" if g.last_candidate == "boundary" else "always")
-        reach = None
-        if g.reachable:  # beyond the paper: MEGA's reachability cutoff
+        reach: AdaptiveCutoff | HopCutoff | None = None
+        if g.reach == "hops":  # beyond the paper: a hop-radius curriculum on the graph
+            e = config.mega
+            reach = HopCutoff(g.reach_hops, e.cutoff_low, e.cutoff_high, e.cutoff_window)
+        elif g.reach == "value":  # beyond the paper: MEGA's reachability cutoff
             e = config.mega
             steps = base.spec.max_episode_steps if base.spec and base.spec.max_episode_steps \
                 else 200
             reach = AdaptiveCutoff(e.initial_cutoff, config.gamma, int(steps), e.cutoff_low,
                                    e.cutoff_high, e.cutoff_window)
         proposer = GSRLProposer(feed, selector, mode, g.n_groups, g.selector_steps,
-                                novelty=g.novelty, last=last, reach=reach)
+                                novelty=g.novelty, last=last, reach=reach,
+                                explored_quantile=g.explored_quantile)
         buffer_class = RelatedHerReplayBuffer
         buffer_kwargs = {"feed": feed, "related_fraction": g.related_fraction,
                          "related_anchor": g.related_anchor}

@@ -45,7 +45,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # the paper's algorithm (Sec. 3 as DESIGN.md reads it): every beyond-the-paper key off
     "paper": {"group_mode": "uncertain", "n_groups": 3, "certainty": "degree",
               "novelty": 0.0, "last_candidate": "always", "go_explore": 0.0,
-              "reachable": False},
+              "reach": "none", "explored_quantile": 1.0},
 }
 
 
@@ -113,9 +113,16 @@ class GSRLConfig:
     go_explore: float = 0.0
     """beyond the paper: extra random-action probability per step at the reached behaviour
     goal (MEGA's go-explore: 0.1); 0 = the paper"""
-    reachable: bool = False
-    """beyond the paper: goal candidates only where V(s_0, g) >= MEGA's adaptive cutoff
-    (its mega.initial_cutoff / cutoff_low / cutoff_high / cutoff_window); false = the paper"""
+    reach: str = "none"
+    """beyond the paper: goal candidates only where reachable from the start, the cutoff
+    following success on behaviour goals: none (the paper); value (V(s_0, g) >= MEGA's
+    adaptive cutoff, its mega.initial_cutoff / cutoff_low / cutoff_high / cutoff_window); hops
+    (graph hops from the start <= H, H x1.5 or /1.5 per 10 outcomes, from reach_hops)"""
+    reach_hops: int = 10
+    """starting hop radius H of reach=hops"""
+    explored_quantile: float = 1.0
+    """beyond the paper: Eq. (4) only among the chosen group's least-visited members, visits
+    <= this quantile of the group's; 1 = every member (the paper)"""
 
 
 @dataclass
@@ -372,9 +379,12 @@ class TrainConfig:
         _check_choice("gsrl.group_mode", g.group_mode, ("uncertain", "neighbour"))
         _check_choice("gsrl.related_anchor", g.related_anchor, ("last", "episode"))
         _check_choice("gsrl.certainty", g.certainty, ("degree", "good_turing"))
+        _check_choice("gsrl.reach", g.reach, ("none", "value", "hops"))
+        _check_range("gsrl.reach_hops", g.reach_hops, low=1)
         _check_choice("gsrl.last_candidate", g.last_candidate, ("always", "boundary"))
         _check_range("gsrl.novelty", g.novelty, low=0.0)
         _check_range("gsrl.go_explore", g.go_explore, low=0.0, high=1.0)
+        _check_range("gsrl.explored_quantile", g.explored_quantile, low=0.0, high=1.0)
         _check_range("gsrl.bins", g.bins, low=2)
         _check_range("gsrl.n_groups", g.n_groups, low=1)
         _check_range("gsrl.max_degree", g.max_degree, low=-1)

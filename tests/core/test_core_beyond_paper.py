@@ -104,3 +104,38 @@ def test_best_in_group_without_s_last() -> None:
     assert best_in_group(group, nodes, values) == 7
     assert best_in_group(group, nodes, values, with_last=False) == 2
     assert best_in_group(np.array([7]), nodes, values, with_last=False) == 7  # only s_last
+
+
+def test_least_visited_by_hand() -> None:
+    from gsrl.core.groups import least_visited
+
+    v = np.array([5, 1, 9, 1, 3])
+    np.testing.assert_array_equal(least_visited(v, 0.0), [False, True, False, True, False])
+    np.testing.assert_array_equal(least_visited(v, 0.5), [False, True, False, True, True])
+    assert least_visited(v, 1.0).all() and least_visited(np.zeros(0), 0.5).size == 0
+    with pytest.raises(ValueError):
+        least_visited(v, 1.5)
+
+
+def test_hop_cutoff_by_hand() -> None:
+    from gsrl.core.curriculum import HopCutoff
+
+    c = HopCutoff(initial=10, window=4, factor=1.5, floor=2)
+    assert c.update() == -10.0
+    for s in (1, 1, 1):
+        c.record(s)
+    assert c.update() == -10.0  # window not full yet
+    c.record(0)  # 3/4 = 0.75 >= 0.7: H = ceil(15.0) = 15, outcomes cleared
+    assert c.update() == -15.0 and len(c.outcomes) == 0
+    for s in (1, 0, 0, 0):  # 0.25 <= 0.3: H = floor(15 / 1.5) = 10
+        c.record(s)
+    assert c.update() == -10.0
+    for s in (1, 1, 0, 0):  # 0.5: unchanged, outcomes kept (a sliding window)
+        c.record(s)
+    assert c.update() == -10.0 and len(c.outcomes) == 4
+    for _ in range(40):  # failures shrink it to the floor, never below
+        c.record(0)
+        c.update()
+    assert c.radius == 2
+    with pytest.raises(ValueError):
+        HopCutoff(factor=1.0)

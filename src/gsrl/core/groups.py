@@ -46,6 +46,7 @@ __all__ = [
     "divide_by_uncertainty",
     "group_candidates",
     "group_features",
+    "least_visited",
     "novelty_scores",
 ]
 
@@ -219,6 +220,23 @@ def novelty_scores(values: np.ndarray, visits: np.ndarray, weight: float) -> np.
     if weight < 0 or (n < 0).any():
         raise ValueError("novelty weight and visit counts must be >= 0")
     return v if weight == 0 else v - float(weight) * np.log1p(n)
+
+
+def least_visited(visits: np.ndarray, quantile: float) -> np.ndarray:
+    """Beyond the paper: the least-explored part of a candidate set, a mask of the members
+    whose visit count is at most the ``quantile`` of the set's counts (numpy's ``"higher"``
+    quantile, so at least one member is kept; ``quantile = 1`` keeps every member).
+
+    :param visits: visit counts of the candidates, ``>= 0``.
+    :param quantile: in ``[0, 1]``.
+    :returns: bool mask aligned with ``visits``.
+    """
+    n = np.asarray(visits, dtype=np.float64)
+    if not 0.0 <= quantile <= 1.0:
+        raise ValueError(f"quantile must be in [0, 1], got {quantile}")
+    if n.size == 0 or quantile >= 1.0:
+        return np.ones(n.shape, dtype=bool)
+    return n <= np.quantile(n, quantile, method="higher")
 
 
 def _mean_capped_hops(group: np.ndarray, hops: dict[int, int], cap: int) -> float:

@@ -14,10 +14,13 @@ Beyond the paper (``docs/implementation_details.md``), two switches of the goal 
 ``novelty`` > 0 scores candidates by value minus ``novelty * log(1 + visits)``
 (:func:`~gsrl.core.groups.novelty_scores`) instead of value alone, and ``last="boundary"``
 keeps ``s_last`` a candidate only while it is still on the boundary (it stays appended to every
-group, so the selector's features are unchanged); and with a ``reach`` cutoff (MEGA's
-:class:`~gsrl.baselines.mega.AdaptiveCutoff`) only candidates the critic deems reachable from
-the episode's start, ``V(s_0, g) >= cutoff``, are scored (the most reachable one when none is),
-the cutoff following the agent's success on its own behaviour goals.
+group, so the selector's features are unchanged); ``explored_quantile`` < 1 scores only the
+least-visited part of the chosen group; and with a ``reach`` cutoff only candidates deemed
+reachable from the episode's start are scored (the most reachable one when none is), the cutoff
+following the agent's success on its own behaviour goals: ``reach_by="value"`` asks the critic,
+``V(s_0, g) >= cutoff`` (MEGA's :class:`~gsrl.baselines.mega.AdaptiveCutoff`);
+``reach_by="hops"`` asks the graph, ``hops(s_0 -> g) <= H``
+(:class:`~gsrl.core.curriculum.HopCutoff`).
 
 Both happen in :meth:`GSRLProposer.choose`, called by the env wrapper at ``reset()``, after the
 graph feed has recorded every transition of the finished episode.
@@ -31,11 +34,13 @@ from typing import Any, Literal
 import numpy as np
 
 from gsrl.baselines.mega import AdaptiveCutoff
+from gsrl.core.curriculum import HopCutoff
 from gsrl.core.groups import (
     best_in_group,
     divide_boundary,
     group_candidates,
     group_features,
+    least_visited,
     novelty_scores,
 )
 from gsrl.core.hindsight import group_label, highest_value_node, hindsight_optimal_goal
@@ -67,7 +72,10 @@ class GSRLProposer(GoalProposer):
     :param novelty: weight of the count-based novelty penalty of the goal score (0 = Eq. 4)
     :param last: ``"always"`` (the paper: ``s_last`` is a candidate of every group) or
         ``"boundary"`` (only while ``s_last`` is on the boundary)
-    :param reach: reachability cutoff on ``V(s_0, g)`` (None: every candidate, the paper)
+    :param reach: reachability cutoff (None: every candidate, the paper): an
+        :class:`AdaptiveCutoff` on ``V(s_0, g)`` or a :class:`HopCutoff` on graph hops
+    :param explored_quantile: score only the least-visited part of the chosen group, members
+        with visits at most this quantile of the group's (1 = every member, the paper)
     """
 
     name = "gsrl"
@@ -76,7 +84,8 @@ class GSRLProposer(GoalProposer):
                  group_mode: Literal["uncertain", "neighbour"] = "uncertain",
                  n_groups: int = 3, selector_steps: int = 4, novelty: float = 0.0,
                  last: Literal["always", "boundary"] = "always",
-                 reach: AdaptiveCutoff | None = None):
+                 reach: AdaptiveCutoff | HopCutoff | None = None,
+                 explored_quantile: float = 1.0):
         super().__init__()
         if novelty < 0:
             raise ValueError(f"novelty must be >= 0, got {novelty}")
@@ -85,6 +94,9 @@ class GSRLProposer(GoalProposer):
         self.novelty = float(novelty)
         self.last = last
         self.reach = reach
+        if not 0.0 <= explored_quantile <= 1.0:
+            raise ValueError(f"explored_quantile must be in [0, 1], got {explored_quantile}")
+        self.explored_quantile = float(explored_quantile)
         self._chose = False  # this episode's goal was scored (its outcome trains the cutoff)
         self.feed = feed
         self.selector = selector
@@ -108,8 +120,14 @@ class GSRLProposer(GoalProposer):
         return np.asarray(self.value_fn(obs, ag, goals), dtype=np.float64)
 
     def reach_values(self, nodes: np.ndarray, observation: dict[str, np.ndarray]) -> np.ndarray:
-        """``V(s_0, g)`` for the representative goal ``g`` of each node: how reachable it
-        is from the episode's start (one batched pass)."""
+        """How reachable each node is from the episode's start: ``-hops(s_0 -> node)`` along
+        the graph with a :class:`HopCutoff` (-1e6 when no path), else ``V(s_0, g)`` for the
+        node's representative goal ``g`` (one batched pass; 0 before the model exists)."""
+        if isinstance(self.reach, HopCutoff):
+            start = self.feed.start_cell
+            hops = self.feed.graph.bfs_hops(start) if start is not None else {}
+            return -np.fromiter((hops.get(c, 1e6) for c in nodes.tolist()), dtype=np.float64,
+                                count=nodes.size)
         if self.value_fn is None or nodes.size == 0:
             return np.zeros(nodes.size)
         _obs, goals = self.feed.graph.representatives(nodes)
@@ -139,7 +157,8 @@ class GSRLProposer(GoalProposer):
         features = group_features(groups, graph, values, s_last, start, nodes=nodes)
         selected = self.selector.select(features) if self.n_groups > 1 else 0
         scores = novelty_scores(values, graph.visit_counts(nodes), self.novelty)
-        if self.reach is not None and self.value_fn is not None:
+        if self.reach is not None and (self.value_fn is not None
+                                       or isinstance(self.reach, HopCutoff)):
             v0 = self.reach_values(nodes, observation)
             cutoff = self.reach.update(float(v0.min()))
             reachable = v0 >= cutoff
@@ -149,7 +168,14 @@ class GSRLProposer(GoalProposer):
                                "goal/reachable": float(reachable.mean())})
             self._chose = True
         with_last = self.last == "always" or graph.in_boundary(s_last)
-        goal_cell = best_in_group(groups[selected], nodes, scores, with_last)  # line 4, Eq. (4)
+        group = groups[selected]
+        if self.explored_quantile < 1.0:  # the more-visited part ranks below the rest
+            members = group if with_last or group.size == 1 else group[:-1]
+            crowded = members[~least_visited(graph.visit_counts(members),
+                                             self.explored_quantile)]
+            scores = scores.copy()
+            scores[np.searchsorted(nodes, crowded)] -= 1e6
+        goal_cell = best_in_group(group, nodes, scores, with_last)  # line 4, Eq. (4)
         self.snapshot = EpisodeSnapshot(start, boundary, groups, features, selected, target)
         self.stats.update({"goal/group": float(selected), "goal/epsilon": self.selector.epsilon,
                            "goal/value": float(values[np.searchsorted(nodes, goal_cell)])})
