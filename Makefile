@@ -1,5 +1,6 @@
 # The two commands of the README:
 #   make train   - create .venv on first use, then train GSRL's default run on PointMaze-U
+#                  (20k env steps: a few minutes on 2 cores)
 #   make test    - create .venv on first use, then run the test suite (slow tests excluded)
 # Both are idempotent: the venv is rebuilt only when pyproject.toml changes (or EXTRAS does).
 # EXTRAS=dev,mujoco adds the MuJoCo tasks (AntMaze, FetchPush) and their tests:
@@ -26,7 +27,7 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 train: $(STAMP)
-	$(BIN)/gsrl train --env PointMaze-U $(ARGS)
+	$(BIN)/gsrl train --env PointMaze-U --steps 20000 $(ARGS)
 
 # pytest exit code 5 ("no tests collected") is turned into a loud failure, never a pass.
 test: $(STAMP)

@@ -43,7 +43,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "ALL": {"related_fraction": 0.0},
     "RELATED": {"related_fraction": 1.0},
     # the paper's algorithm (Sec. 3 as DESIGN.md reads it): every beyond-the-paper key off
-    "paper": {"group_mode": "uncertain", "n_groups": 3, "certainty": "degree",
+    "paper": {"group_mode": "uncertain", "n_groups": 3, "related_fraction": 1.0,
+              "certainty": "degree",
               "novelty": 0.0, "last_candidate": "always", "go_explore": 0.0,
               "reach": "none", "explored_quantile": 1.0},
 }
@@ -81,8 +82,9 @@ class GSRLConfig:
     """|A| for continuous actions (Def. 1): 0 = the env preset's (3^d if it sets none: a cell
     and its 8 neighbours in 2-D); -1 = every cell one step can reach,
     (2*ceil(max_step/bin_width)+1)^d"""
-    related_fraction: float = 1.0
-    """share of each batch drawn from related episodes (Eq. 7): 1 = the paper, 0 = ALL"""
+    related_fraction: float = 0.0
+    """share of each batch drawn from related episodes (Eq. 7): 1 = the paper (RELATED),
+    0 = uniform replay (ALL; the default, measured better on the far-goal mazes)"""
     related_anchor: str = "last"
     """anchor of related sampling after an episode: last (its final cell, the current state
     s of Eq. 7) or episode (every cell it visited)"""
@@ -102,18 +104,18 @@ class GSRLConfig:
     """selector gradient steps after each new label (Alg. 1 line 18)"""
     epsilon_labels: int = 50
     """labels over which the selector's epsilon-greedy decays from 1 to 0.05"""
-    certainty: str = "degree"
+    certainty: str = "good_turing"
     """beyond the paper: degree (Def. 1: out-degree / distinct actions, the paper) or
     good_turing (uncertainty = round(|A| * share of successors seen once))"""
     novelty: float = 0.0
     """beyond the paper: goal score V(s, g*) - novelty * log(1 + visits); 0 = Eq. (4)"""
-    last_candidate: str = "always"
+    last_candidate: str = "boundary"
     """beyond the paper: s_last is a goal candidate always (the paper) or only while on the
     boundary (boundary)"""
-    go_explore: float = 0.0
+    go_explore: float = 0.1
     """beyond the paper: extra random-action probability per step at the reached behaviour
     goal (MEGA's go-explore: 0.1); 0 = the paper"""
-    reach: str = "none"
+    reach: str = "hops"
     """beyond the paper: goal candidates only where reachable from the start, the cutoff
     following success on behaviour goals: none (the paper); value (V(s_0, g) >= MEGA's
     adaptive cutoff, its mega.initial_cutoff / cutoff_low / cutoff_high / cutoff_window); hops
