@@ -12,6 +12,9 @@ the MuJoCo tasks, which need the ``mujoco`` extra).
 
 Variants are algorithm labels with per-label overrides (``gsrl[NEIGH3]`` with
 ``gsrl.variant=NEIGH3``), the same general mechanism as ``gsrl compare --set-algo``.
+``gsrl`` is today's GSRL (with the beyond-the-paper keys of issue 11) and ``gsrl[paper]`` the
+paper's algorithm; the figure presets comparing methods run both. The ablation presets
+(fig6g, fig6h, related) vary one part of today's GSRL.
 """
 
 from __future__ import annotations
@@ -81,6 +84,9 @@ def _robotic(name: str, what: str, env: str, budget: str) -> ReproducePreset:
 _ANT_BUDGET = "~12 min (estimated from the measured AntMaze rates)"
 _FETCH_BUDGET = "~14 min (FetchPush measured 8 ms per env step with evaluations, 2 runs at a time)"
 
+HARD_BUDGET = ("6 algos x 2 envs x 3 seeds x 50k steps = 1.8M env steps: about 1.5-2 h "
+               "(measured rates in docs/results/issue11_hard)")
+
 _GROUPS = ("NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3")
 _DISCRETE = ("DISCRETE10", "DISCRETE20", "DISCRETE30")
 _RELATED = ("ALL", "RELATED")
@@ -98,10 +104,10 @@ _RELATED_LABELS, _RELATED_SETS = _variants(_RELATED)
 REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
     ReproducePreset(
         name="fig6a", what="Fig. 6(a): Maze (PointMaze-U), GSRL vs the baselines",
-        envs=("PointMaze-U",), algos=_BASELINES, sets=_EVAL,
+        envs=("PointMaze-U",), algos=(*_BASELINES, "gsrl[paper]"), sets=_EVAL,
         steps=30_000, seeds=3,
-        budget="5 algos x 3 seeds x 30k steps = 450k env steps: 17-26 min (measured 34 min "
-               "while the machine was shared)"),
+        budget="6 algos x 3 seeds x 30k steps = 540k env steps: 20-32 min (5 algos took 34 "
+               "min while the machine was shared)"),
     _robotic("fig6b", "Fig. 6(b): AntMaze (AntMaze-U), GSRL vs the baselines", "AntMaze-U",
              _ANT_BUDGET),
     _robotic("fig6c", "Fig. 6(c): FetchPush, GSRL vs the baselines", "FetchPush",
@@ -110,9 +116,9 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
              "FetchPush-Obstacle", _FETCH_BUDGET),
     ReproducePreset(
         name="fig6e", what="Fig. 6(e): maze sizes SMALL / MEDIUM / LARGE, GSRL vs HER",
-        envs=("PointMaze-S", "PointMaze-M", "PointMaze-L"), algos=("gsrl", "her"),
+        envs=("PointMaze-S", "PointMaze-M", "PointMaze-L"), algos=("gsrl", "gsrl[paper]", "her"),
         sets=_EVAL, steps=30_000, seeds=3, full_steps=200_000,
-        budget="3 envs x 2 algos x 3 seeds x 30k steps = 540k env steps: 20-32 min"),
+        budget="3 envs x 3 algos x 3 seeds x 30k steps = 810k env steps: 30-48 min"),
     _robotic("fig6f", "Fig. 6(f): AntMaze with obstacle (AntMaze-U-Obstacle), GSRL vs the "
              "baselines", "AntMaze-U-Obstacle", _ANT_BUDGET),
     ReproducePreset(
@@ -136,6 +142,17 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         envs=("PointMaze-U",), algos=_RELATED_LABELS, algo_sets=_RELATED_SETS, sets=_EVAL,
         steps=30_000, seeds=5,
         budget="2 variants x 5 seeds x 30k steps = 300k env steps: 12-18 min"),
+    ReproducePreset(
+        name="hard", what="Hard exploration (issue 11): far-goal S and M mazes, where HER "
+                          "alone does not find the target; GSRL, the paper's GSRL, HER and "
+                          "the baselines",
+        envs=("PointMaze-S-Far", "PointMaze-M-Far"),
+        algos=("gsrl", "gsrl[paper]", "her", "mega", "map", "cher"),
+        sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
+        budget=HARD_BUDGET,
+        notes=("HER reaches 0.0 at every evaluation of 100k steps on PointMaze-S-Far (seeds 0 "
+               "and 1); the README's table is the gsrl/her/gsrl[paper] part of this sweep "
+               "with 5 seeds (docs/results/issue11_hard)",)),
     ReproducePreset(
         name="f5", what="App. F.5: exploration, graph nodes and edges at episodes 10/50/100, "
                         "GSRL vs HER (its passive graph)",
