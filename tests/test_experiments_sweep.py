@@ -313,3 +313,4 @@ def test_progress_lines_keep_tagged_labels(tmp_path: Path, backend: FakeBackend)
     _compare(tmp_path / "sweep", algos=("gsrl[paper]",), seeds=1,
              console=Console(file=buf, width=200))
     assert "done PointMaze-U__gsrl[paper]__0" in buf.getvalue()
+    assert "<run>/train.log" in buf.getvalue()

@@ -42,3 +42,12 @@ def test_gsrl_learns_pointmaze_u_far(tmp_path: Path) -> None:
     best = [_best(tmp_path / f"s{seed}", "env=PointMaze-U-Far", "algo=gsrl", "steps=20000",
                   f"seed={seed}", "eval_freq=2500", "threads=1") for seed in (0, 1, 2)]
     assert sum(b >= 0.8 for b in best) >= 2, best
+
+
+def test_gsrl_finds_and_learns_the_far_goal_of_pointmaze_s_far(tmp_path: Path) -> None:
+    # the hard-exploration maze of issue 11: HER stays at 0.0 for 100k steps (seeds 0, 1);
+    # the default GSRL (beyond-the-paper keys on) reaches 1.0 at 30k with seed 0 (eval every
+    # 5k, threads=1: the first 40k steps of the docs/results/issue11_hard run); the paper's
+    # GSRL (gsrl.variant=paper) stays at 0.0, its graph flat at ~106 nodes
+    assert _best(tmp_path, "env=PointMaze-S-Far", "algo=gsrl", "steps=40000", "seed=0",
+                 "eval_freq=5000", "threads=1") >= 0.8

@@ -77,13 +77,13 @@ def reproduce(name: str, full: bool = False, out: str | Path | None = None,
     n_steps = steps if steps is not None else (preset.full_steps if full else preset.steps)
     target = Path(out) if out is not None else (
         DEFAULT_ROOT / (f"{preset.out_name}-full" if full else preset.out_name))
-    con.print(f"gsrl reproduce {name}: {preset.what}")
+    con.print(f"gsrl reproduce {name}: {preset.what}", markup=False)
     budget = f"{n_seeds} seeds x {n_steps} steps (--full)" if full else preset.budget
     if not full and (seeds is not None or steps is not None):
         budget = f"{n_seeds} seeds x {n_steps} steps (overridden; preset: {preset.budget})"
-    con.print(f"  budget: {budget}")
+    con.print(f"  budget: {budget}", markup=False)
     for note in preset.notes:
-        con.print(f"  note: {note}")
+        con.print(f"  note: {note}", markup=False)
     result = compare(preset.envs, labels, n_seeds, target, steps=n_steps, sets=sets,
                      algo_sets=algo_sets, backend=backend, workers=workers, address=address,
                      title=f"gsrl reproduce {name}: {preset.what}", console=con)
@@ -91,5 +91,5 @@ def reproduce(name: str, full: bool = False, out: str | Path | None = None,
              "exploration": "the exploration table of summary.md (graph nodes / edges at "
                             "episodes 10, 50, 100)",
              "summary": "summary.md and plots/learning_curves.png"}[preset.focus]
-    con.print(f"gsrl reproduce {name}: see {focus} in {result.out}")
+    con.print(f"gsrl reproduce {name}: see {focus} in {result.out}", markup=False)
     return result

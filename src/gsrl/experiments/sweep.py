@@ -276,11 +276,12 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
     by_label: Counter[tuple[str, str]] = Counter(
         (s.algo, errors[s.name]) for s in specs if s.name in errors)
     for (label, error), count in by_label.items():
-        con.print(f"  [bold red]{label}[/]: {count} run(s) recorded as failed, not started: "
-                  f"{error}")
+        con.print(f"  [bold red]{escape(label)}[/]: {count} run(s) recorded as failed, not "
+                  f"started: {escape(str(error))}")
     where = (f"Ray ({address})" if address else f"local Ray, {n_workers} CPUs") \
         if backend == "ray" else f"{min(n_workers, max(len(jobs), 1))} local worker(s)"
-    con.print(f"  {len(jobs)} to run on {where}; logs in {runs_root}/<run>/train.log")
+    con.print(f"  {len(jobs)} to run on {where}; logs in {runs_root}/<run>/train.log",
+              markup=False)
 
     started = time.perf_counter()
     with Progress(TextColumn("[progress.description]{task.description}"), BarColumn(),
@@ -326,12 +327,15 @@ def write_outputs(root: Path, title: str = "", console: Console | None = None
     plots: list[Path] = []
     try:
         _, md = write_sweep_summary(root, title=title)
-        con.print(f"  summary: {root / 'summary.csv'}, {md}")
+        con.print(f"  summary: {root / 'summary.csv'}, {md}", markup=False)
     except Exception as exc:  # pragma: no cover - reported, the runs are safe
-        con.print(f"  [bold red]could not write the summary[/]: {type(exc).__name__}: {exc}")
+        con.print(f"  [bold red]could not write the summary[/]: {type(exc).__name__}: "
+                  f"{escape(str(exc))}")
     try:
         plots = plot_sweep(root)
-        con.print(f"  plots: {', '.join(str(p.relative_to(root)) for p in plots)}")
+        con.print(f"  plots: {', '.join(str(p.relative_to(root)) for p in plots)}",
+                  markup=False)
     except Exception as exc:  # pragma: no cover - reported, the runs are safe
-        con.print(f"  [bold red]could not draw the plots[/]: {type(exc).__name__}: {exc}")
+        con.print(f"  [bold red]could not draw the plots[/]: {type(exc).__name__}: "
+                  f"{escape(str(exc))}")
     return md, plots
