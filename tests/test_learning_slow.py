@@ -36,12 +36,12 @@ def test_dqn_her_learns_gridmaze_u(tmp_path: Path) -> None:
 
 
 def test_gsrl_learns_pointmaze_u_far(tmp_path: Path) -> None:
-    # measured (eval every 2.5k): seeds 1 and 2 reach 1.0 at 10k and 7.5k env steps; seed 0
-    # is trapped at a dead end and stays at 0.0 for 50k steps (see README, "GSRL vs HER")
-    # threads=1 as in benchmarks/gsrl_vs_her.py, so these are the first 20k steps of those runs
+    # measured with today's default (eval every 2.5k, threads=1: the first 20k steps of the
+    # docs/results/issue11_easy runs): seeds 0, 1, 2 reach 1.0 at 7.5k, 7.5k and 10k. The
+    # paper's GSRL (gsrl.variant=paper) was trapped with seed 0 (README, "The paper's GSRL")
     best = [_best(tmp_path / f"s{seed}", "env=PointMaze-U-Far", "algo=gsrl", "steps=20000",
                   f"seed={seed}", "eval_freq=2500", "threads=1") for seed in (0, 1, 2)]
-    assert sum(b >= 0.8 for b in best) >= 2, best
+    assert all(b >= 0.8 for b in best), best
 
 
 def test_gsrl_finds_and_learns_the_far_goal_of_pointmaze_s_far(tmp_path: Path) -> None:
