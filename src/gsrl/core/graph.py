@@ -280,7 +280,8 @@ class TransitionGraph:
         return np.fromiter((index[c] for c in _as_int_list(nodes)), dtype=np.int64)
 
     def certainty(self, u: int) -> int:
-        """``cert(u)`` (Def. 1): distinct actions taken (discrete) or out-degree (continuous).
+        """``cert(u)`` (Def. 1): distinct actions taken (discrete) or out-degree (continuous);
+        with ``certainty="good_turing"``, ``|A| - round(|A| * missing_mass(u))``.
 
         :raises KeyError: if ``u`` is not a node.
         """

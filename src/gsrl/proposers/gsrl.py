@@ -17,10 +17,10 @@ keeps ``s_last`` a candidate only while it is still on the boundary (it stays ap
 group, so the selector's features are unchanged); ``explored_quantile`` < 1 scores only the
 least-visited part of the chosen group; and with a ``reach`` cutoff only candidates deemed
 reachable from the episode's start are scored (the most reachable one when none is), the cutoff
-following the agent's success on its own behaviour goals: ``reach_by="value"`` asks the critic,
-``V(s_0, g) >= cutoff`` (MEGA's :class:`~gsrl.baselines.mega.AdaptiveCutoff`);
-``reach_by="hops"`` asks the graph, ``hops(s_0 -> g) <= H``
-(:class:`~gsrl.core.curriculum.HopCutoff`).
+following the agent's success on its own behaviour goals: a ``reach`` of MEGA's
+:class:`~gsrl.baselines.mega.AdaptiveCutoff` asks the critic, ``V(s_0, g) >= cutoff``
+(``gsrl.reach=value``); a :class:`~gsrl.core.curriculum.HopCutoff` asks the graph,
+``hops(s_0 -> g) <= H`` (``gsrl.reach=hops``).
 
 Both happen in :meth:`GSRLProposer.choose`, called by the env wrapper at ``reset()``, after the
 graph feed has recorded every transition of the finished episode.
