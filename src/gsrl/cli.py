@@ -187,6 +187,13 @@ def _exit_for(result: SweepResult) -> None:
         raise typer.Exit(code=1)
 
 
+# the Ray options of compare and reproduce
+_STORAGE = typer.Option(help="--backend ray: a path or URI every node can reach (a shared "
+                        "path, file://, s3://, gs://, ... any pyarrow filesystem); runs "
+                        "checkpoint there and a retried or re-run task resumes from there")
+_MAX_RETRIES = typer.Option(help="--backend ray: retries of a task whose worker or node died")
+
+
 @app.command()
 def compare(
     envs: Annotated[str, typer.Option(help="comma-separated env ids")],
@@ -208,6 +215,8 @@ def compare(
                                                 "local Ray)")] = None,
     workers: Annotated[int | None, typer.Option(help="parallel runs (default: the number of "
                                                 "cores)")] = None,
+    storage: Annotated[str | None, _STORAGE] = None,
+    max_retries: Annotated[int, _MAX_RETRIES] = 3,
 ) -> None:
     """Run algorithms x seeds x envs (resumable) and write summary.csv, summary.md and plots."""
     from gsrl.experiments.specs import split_list
@@ -216,7 +225,8 @@ def compare(
     try:
         result = run_compare(split_list(envs), split_list(algos), seeds, out, steps=steps,
                              sets=set_ or [], algo_sets=set_algo or [], config_file=config,
-                             backend=backend, workers=workers, address=address)
+                             backend=backend, workers=workers, address=address,
+                             storage=storage, max_retries=max_retries)
     except ConfigError as exc:
         _fail(str(exc))
         return
@@ -237,6 +247,8 @@ def reproduce(
     seeds: Annotated[int | None, typer.Option(help="override the preset's seeds")] = None,
     steps: Annotated[int | None, typer.Option(help="override the preset's env steps")] = None,
     list_: Annotated[bool, typer.Option("--list", help="list the experiments")] = False,
+    storage: Annotated[str | None, _STORAGE] = None,
+    max_retries: Annotated[int, _MAX_RETRIES] = 3,
 ) -> None:
     """Run one of the paper's experiments as a sweep (resumable; see --list)."""
     from gsrl.experiments.paper import reproduce as run_reproduce
@@ -252,7 +264,8 @@ def reproduce(
         return
     try:
         result = run_reproduce(name, full=full, out=out, backend=backend, workers=workers,
-                               address=address, seeds=seeds, steps=steps)
+                               address=address, seeds=seeds, steps=steps, storage=storage,
+                               max_retries=max_retries)
     except ConfigError as exc:
         _fail(str(exc))
         return

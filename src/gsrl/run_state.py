@@ -31,7 +31,7 @@ from __future__ import annotations
 import random
 import signal
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -185,11 +185,14 @@ class RunCheckpointer(BaseCallback):
     :param final_window: env steps before the end of training from which every episode end is
         captured, so a checkpoint of the final state can be written after ``learn`` (lets a
         finished run be extended with ``--resume --steps``); 0: none
+    :param on_save: called with each checkpoint directory once it is written (the Ray backend
+        copies the run to its ``--storage`` there: the logs are flushed and consistent with it)
     """
 
     def __init__(self, run_dir: Path, every: int, agent: Agent, eval_env: VecEnv,
                  callbacks: dict[str, BaseCallback], meta: dict[str, Any],
-                 elapsed: float = 0.0, keep: int = 2, final_window: int = 0):
+                 elapsed: float = 0.0, keep: int = 2, final_window: int = 0,
+                 on_save: Callable[[Path], None] | None = None):
         super().__init__()
         assert agent.episode_end is not None, "the agent's training env has no EpisodeEndHook"
         self.run_dir = Path(run_dir)
@@ -199,6 +202,7 @@ class RunCheckpointer(BaseCallback):
         self.elapsed_before = float(elapsed)
         self.keep = int(keep)
         self.final_window = int(final_window)
+        self.on_save = on_save
         self.hook = agent.episode_end
         self.next_due = self.every if self.every > 0 else None
         self.pending: tuple[Any, dict[str, np.ndarray], dict[str, Any]] | None = None
@@ -298,6 +302,8 @@ class RunCheckpointer(BaseCallback):
         if self.next_due is not None:
             while self.next_due <= step:
                 self.next_due += self.every
+        if self.on_save is not None:
+            self.on_save(path)
         return path
 
 

@@ -186,7 +186,8 @@ def check_env_id(env_id: str) -> None:
 
 def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
           echo: bool = True, resume: bool = False,
-          announce: Callable[[], None] | None = None) -> RunResult:
+          announce: Callable[[], None] | None = None,
+          on_checkpoint: Callable[[Path], None] | None = None) -> RunResult:
     """Train one run and write its directory (see module docstring).
 
     :param config: validated configuration (to resume: the run's own ``config.yaml``, with
@@ -198,6 +199,7 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     :param announce: called once the configuration, the run directory (or the checkpoint to
         resume) and the agent are known to be good, just before anything is written: a
         "started" line printed there is never followed by a bad-input error
+    :param on_checkpoint: called with each checkpoint directory right after it is written
     :raises ConfigError: bad config, or nothing to resume
     :raises RunStopped: SIGINT/SIGTERM arrived (a checkpoint was written first), or a NaN/inf
         in an observation, reward, loss or parameter (named, with its step)
@@ -252,7 +254,7 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     named = {"eval": eval_cb, "reporter": reporter, "stats": stats_cb, "maps": maps_cb}
     checkpointer = RunCheckpointer(path, config.checkpoint_every, agent, eval_env, named,
                                    meta=run_identity(config), keep=config.checkpoint_keep,
-                                   final_window=_episode_steps(env))
+                                   final_window=_episode_steps(env), on_save=on_checkpoint)
     if ckpt is not None:
         try:
             restore_run(ckpt, agent, eval_env, named, checkpointer)

@@ -12,6 +12,7 @@ from pathlib import Path
 from rich.console import Console
 
 from gsrl.config import ConfigError, build_config
+from gsrl.experiments.backends import DEFAULT_MAX_RETRIES
 from gsrl.experiments.presets import REPRODUCE, ReproducePreset
 from gsrl.experiments.specs import base_algo
 from gsrl.experiments.sweep import SweepResult, compare
@@ -41,7 +42,8 @@ def algo_unavailable(method: str, env: str) -> str | None:
 def reproduce(name: str, full: bool = False, out: str | Path | None = None,
               backend: str = "local", workers: int | None = None, address: str | None = None,
               seeds: int | None = None, steps: int | None = None,
-              console: Console | None = None) -> SweepResult:
+              console: Console | None = None, storage: str | None = None,
+              max_retries: int = DEFAULT_MAX_RETRIES) -> SweepResult:
     """Run preset ``name`` (resumable like any sweep).
 
     :param name: a key of :data:`REPRODUCE`
@@ -53,6 +55,8 @@ def reproduce(name: str, full: bool = False, out: str | Path | None = None,
     :param seeds: override the preset's number of seeds
     :param steps: override the preset's env steps per run
     :param console: where to print
+    :param storage: Ray backend: where runs checkpoint (:func:`gsrl.experiments.sweep.compare`)
+    :param max_retries: Ray backend: retries of a task whose worker or node died
     :raises ConfigError: unknown preset, or none of its algorithms exists
     """
     con = console or Console(highlight=False, soft_wrap=True)
@@ -86,7 +90,8 @@ def reproduce(name: str, full: bool = False, out: str | Path | None = None,
         con.print(f"  note: {note}", markup=False)
     result = compare(preset.envs, labels, n_seeds, target, steps=n_steps, sets=sets,
                      algo_sets=algo_sets, backend=backend, workers=workers, address=address,
-                     title=f"gsrl reproduce {name}: {preset.what}", console=con)
+                     title=f"gsrl reproduce {name}: {preset.what}", console=con,
+                     storage=storage, max_retries=max_retries)
     focus = {"asymptote": "the asymptote column of summary.md (Table 1 format: mean ± std)",
              "exploration": "the exploration table of summary.md (graph nodes / edges at "
                             "episodes 10, 50, 100)",

@@ -17,6 +17,7 @@ import tarfile
 import tempfile
 import time
 import traceback
+from collections.abc import Callable
 from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -91,11 +92,12 @@ def init_worker(threads: int = 1) -> None:
         pass
 
 
-def run_job(job: RunJob) -> RunOutcome:
+def run_job(job: RunJob, on_checkpoint: Callable[[Path], None] | None = None) -> RunOutcome:
     """Train ``job`` into ``job.run_dir`` (stdout and stderr to ``train.log``); never raises
     for a failing run.
 
     :param job: the run
+    :param on_checkpoint: called with each checkpoint directory once it is written
     :return: its outcome
     """
     path = Path(job.run_dir)
@@ -112,11 +114,13 @@ def run_job(job: RunJob) -> RunOutcome:
                 result = None
                 if job.resume:
                     try:
-                        result = train(config, path, echo=True, resume=True)
+                        result = train(config, path, echo=True, resume=True,
+                                       on_checkpoint=on_checkpoint)
                     except ConfigError as exc:   # no usable checkpoint after all
                         print(f"gsrl: cannot resume ({exc}); starting afresh", flush=True)
                 if result is None:
-                    result = train(config, path, overwrite=True, echo=True)
+                    result = train(config, path, overwrite=True, echo=True,
+                                   on_checkpoint=on_checkpoint)
             return RunOutcome(job.name, "finished", time.perf_counter() - start,
                               summary=result.summary)
         except Exception as exc:

@@ -20,6 +20,14 @@ a usable checkpoint is deleted and started afresh. A finished run whose recorded
 differs from the planned one stops the sweep before anything runs (use another ``--out`` or
 delete that run).
 
+**Ray with ``--storage``** (:mod:`gsrl.experiments.storage`). The runs live in the storage
+location, ``DIR/runs/<run>/`` gets a copy of each ended run without its checkpoints. The
+resume rule reads the storage: a run finished there (but not copied, e.g. the driver stopped)
+is copied and kept; an unfinished one with a checkpoint of the planned configuration
+continues from it (also after its task used up its retries); a failed one, or one without a
+usable checkpoint, is deleted there and started afresh. A finished run there whose
+configuration differs stops the sweep, as above.
+
 **Failures.** A run whose configuration does not validate (an unknown algorithm, a bad
 ``--set`` value, an unknown env) is recorded as failed with its one-line error without being
 started; a run that raises while training is recorded the same way by its worker. Neither
@@ -44,9 +52,10 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from gsrl.config import ConfigError, build_config, load_yaml, parse_set_options
-from gsrl.experiments.backends import BACKENDS, run_local, run_ray
+from gsrl.experiments.backends import BACKENDS, DEFAULT_MAX_RETRIES, run_local, run_ray
 from gsrl.experiments.runner import RunJob, RunOutcome, write_error
 from gsrl.experiments.specs import RunSpec, parse_algo_sets, plan_runs
+from gsrl.experiments.storage import RunStorage, open_storage
 from gsrl.summary import RUNS_SUBDIR, run_status, write_sweep_summary
 
 IGNORED_FOR_RESUME = frozenset({"threads", "progress_bar"})
@@ -152,6 +161,40 @@ def _resumable(run_dir: Path, planned: dict[str, Any]) -> bool:
     return not config_differences(recorded, planned)
 
 
+def stored_runs(specs: Sequence[RunSpec], resolved: dict[str, dict[str, Any] | None],
+                store: RunStorage, skip: Sequence[str]) -> tuple[list[str], list[str]]:
+    """The resume rule on a storage location: which planned runs (not in ``skip``) finished
+    there and which can continue from a checkpoint there.
+
+    :return: ``(finished, resumable)`` run names
+    :raises ConfigError: a run finished in storage with a different configuration than planned
+    """
+    index = store.index()
+    finished, resumable, conflicts = [], [], []
+    for spec in specs:
+        files, planned = index.get(spec.name), resolved[spec.name]
+        if spec.name in skip or files is None or planned is None:
+            continue
+        status = store.status(files)
+        if status not in ("finished", "unfinished"):
+            continue
+        recorded = store.recorded_config(spec.name)
+        diffs = ["spec.json: missing"] if recorded is None \
+            else config_differences(recorded, planned)
+        if status == "unfinished":
+            if not diffs:
+                resumable.append(spec.name)
+        elif diffs:
+            conflicts.append(f"{spec.name} ({'; '.join(diffs[:3])})")
+        else:
+            finished.append(spec.name)
+    if conflicts:
+        raise ConfigError(f"{len(conflicts)} finished run(s) in --storage {store.uri!r} ran a "
+                          f"different configuration, e.g. {conflicts[0]}; use another "
+                          "--storage or delete those run directories there")
+    return finished, resumable
+
+
 def _spec_record(spec: RunSpec, config: dict[str, Any] | None, error: str) -> dict[str, Any]:
     return {"name": spec.name, "env": spec.env, "algo": spec.algo, "method": spec.method,
             "seed": spec.seed, "steps": spec.steps, "sets": list(spec.sets),
@@ -186,7 +229,8 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
             out: str | Path, steps: int | None = None, sets: Sequence[str] = (),
             algo_sets: Sequence[str] = (), config_file: str | Path | None = None,
             backend: str = "local", workers: int | None = None, address: str | None = None,
-            title: str = "", console: Console | None = None) -> SweepResult:
+            title: str = "", console: Console | None = None, storage: str | None = None,
+            max_retries: int = DEFAULT_MAX_RETRIES) -> SweepResult:
     """Run (or resume) a sweep and write its tables and plots (see the module docstring).
 
     :param envs: environment ids
@@ -203,6 +247,10 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
     :param address: Ray cluster address (``ray`` backend only)
     :param title: heading of ``summary.md``
     :param console: where to print (default: stdout)
+    :param storage: ``ray`` backend: a path or URI every node can reach, where the runs
+        checkpoint and resume from (:mod:`gsrl.experiments.storage`); ``None``: results come
+        back through Ray's object store
+    :param max_retries: ``ray`` backend: retries of a task whose worker or node died
     :raises ConfigError: bad sweep arguments (nothing is run or deleted)
     """
     con = console or Console(highlight=False, soft_wrap=True)
@@ -210,6 +258,11 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
         raise ConfigError(f"--backend {backend!r}: choose one of: {', '.join(BACKENDS)}")
     if address is not None and backend != "ray":
         raise ConfigError("--address is for --backend ray")
+    if storage is not None and backend != "ray":
+        raise ConfigError("--storage is for --backend ray (the local backend keeps its runs "
+                          "in --out)")
+    if max_retries < 0:
+        raise ConfigError(f"--max-retries {max_retries}: need at least 0")
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     if n_workers < 1:
         raise ConfigError(f"--workers {n_workers}: need at least 1")
@@ -237,12 +290,18 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
 
     result = SweepResult(out=root, total=len(specs),
                          skipped=finished_runs(specs, resolved, runs_root))
+    store = open_storage(storage) if storage is not None else None
+    from_store: list[str] = []
+    resumable_in_store: list[str] = []
+    if store is not None:
+        from_store, resumable_in_store = stored_runs(specs, resolved, store, result.skipped)
 
     root.mkdir(parents=True, exist_ok=True)
     (root / "sweep.json").write_text(json.dumps({
         "title": title, "envs": list(envs), "algos": list(algos), "seeds": seed_list,
         "steps": steps, "sets": list(sets), "algo_sets": list(algo_sets), "config_file": file,
-        "backend": backend, "command": " ".join(sys.argv),
+        "backend": backend, "storage": store.uri if store is not None else None,
+        "command": " ".join(sys.argv),
         "started": time.strftime("%Y-%m-%d %H:%M:%S")}, indent=2))
 
     jobs: list[RunJob] = []
@@ -258,8 +317,19 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
             shutil.rmtree(run_dir)  # failed, or unfinished without a checkpoint: start afresh
         run_dir.mkdir(parents=True)
         error = errors.get(spec.name, "")
-        (run_dir / "spec.json").write_text(json.dumps(
-            _spec_record(spec, resolved[spec.name], error), indent=2))
+        record = json.dumps(_spec_record(spec, resolved[spec.name], error), indent=2)
+        (run_dir / "spec.json").write_text(record)
+        if store is not None and spec.name in from_store:
+            store.collect(spec.name, run_dir)   # finished in storage: copy it, keep it
+            result.skipped.append(spec.name)
+            continue
+        if store is not None and spec.name in resumable_in_store:
+            assert planned is not None
+            jobs.append(RunJob(spec.name, str(run_dir), planned, resume=True))
+            continue
+        if store is not None and not error:
+            store.remove(spec.name)  # failed or without a usable checkpoint there: afresh
+            store.write_text(spec.name, "spec.json", record)
         if error:
             write_error(run_dir, error, "the configuration did not validate; the run was "
                                         "not started")
@@ -280,8 +350,12 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
                   f"started: {escape(str(error))}")
     where = (f"Ray ({address})" if address else f"local Ray, {n_workers} CPUs") \
         if backend == "ray" else f"{min(n_workers, max(len(jobs), 1))} local worker(s)"
-    con.print(f"  {len(jobs)} to run on {where}; logs in {runs_root}/<run>/train.log",
-              markup=False)
+    resumed = sum(job.resume for job in jobs)
+    con.print(f"  {len(jobs)} to run on {where}" + (f" ({resumed} resumed)" if resumed else "")
+              + (f"; logs in {runs_root}/<run>/train.log" if store is None else
+                 f", checkpointing to {store.uri} (up to {max_retries} retries of a lost "
+                 f"task); logs in {store.uri}/<run>/train.log, copied to {runs_root}/<run>/ "
+                 "when a run ends"), markup=False)
 
     started = time.perf_counter()
     with Progress(TextColumn("[progress.description]{task.description}"), BarColumn(),
@@ -303,7 +377,8 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
                                   f"{escape(str(outcome.error))}")
 
         if backend == "ray":
-            run_ray(jobs, n_workers, on_done, address=address)
+            run_ray(jobs, n_workers, on_done, address=address, storage=store,
+                    max_retries=max_retries)
         else:
             run_local(jobs, n_workers, on_done)
     con.print(f"gsrl compare: {len(result.finished)} run(s) finished in "
