@@ -6,14 +6,45 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from gsrl import state
 from gsrl.baselines._buffer import array_source
-from gsrl.baselines.goalgan import LSGAN, GoalCollection, GoalGANProposer, goid_labels
+from gsrl.baselines.goalgan import (
+    LSGAN,
+    GoalCollection,
+    GoalGANProposer,
+    goid_labels,
+    reached,
+    round_stats,
+)
 
 
 def test_goid_labels_are_the_inclusive_band() -> None:
     rates = np.array([0.0, 0.05, 0.1, 1 / 3, 0.5, 0.9, 0.95, 1.0])
     assert goid_labels(rates).tolist() == [0, 0, 1, 1, 1, 1, 0, 0]
     assert goid_labels(rates, r_min=0.3, r_max=0.6).tolist() == [0, 0, 0, 1, 1, 0, 0, 0]
+
+
+def test_round_stats_count_each_class() -> None:
+    # 6 goals, 2 attempts each: rates 0, 0, 1/2, 1/2, 1, 1 -> 2 too hard, 2 GOID, 2 too easy
+    stats = round_stats(np.array([0.0, 0.0, 0.5, 0.5, 1.0, 1.0]))
+    assert stats == {"goal/goid_labels": 2.0, "goal/easy_labels": 2.0, "goal/hard_labels": 2.0,
+                     "goal/goid_fraction": pytest.approx(1 / 3),
+                     "goal/round_success": pytest.approx(0.5)}
+    # the band's edges are GOID (0.1 and 0.9 inclusive); 0.95 is too easy, 0.05 too hard
+    stats = round_stats(np.array([0.05, 0.1, 0.9, 0.95]))
+    assert (stats["goal/hard_labels"], stats["goal/goid_labels"],
+            stats["goal/easy_labels"]) == (1.0, 2.0, 1.0)
+    assert stats["goal/round_success"] == pytest.approx(0.5)
+
+
+def test_reached_any_step_or_last_step() -> None:
+    passed_by = {"is_success": 0.0, "behaviour_goal_reached_at": 37}   # reached, then left
+    stayed = {"is_success": 1.0, "behaviour_goal_reached_at": 12}
+    never = {"is_success": 0.0, "behaviour_goal_reached_at": -1}
+    assert [reached(i, "any") for i in (passed_by, stayed, never)] == [1.0, 1.0, 0.0]
+    assert [reached(i, "last") for i in (passed_by, stayed, never)] == [0.0, 1.0, 0.0]
+    assert reached({"is_success": 1.0}, "any") == 1.0   # no step recorded: the last step's
+    assert reached({}, "any") == 0.0
 
 
 def test_collection_keeps_goals_apart() -> None:
@@ -54,10 +85,12 @@ class _Gan(LSGAN):
     def __init__(self) -> None:
         super().__init__(2, generator_layers=(4,), discriminator_layers=(4,), seed=0)
         self.calls: list[tuple[np.ndarray, np.ndarray]] = []
+        self.iters: list[tuple[int, int, int]] = []
 
     def train(self, goals: np.ndarray, labels: np.ndarray, outer_iters: int = 5,
               discriminator_iters: int = 200, generator_iters: int = 5) -> tuple[float, float]:
         self.calls.append((np.array(goals), np.array(labels)))
+        self.iters.append((outer_iters, discriminator_iters, generator_iters))
         return 0.0, 0.0
 
 
@@ -103,3 +136,89 @@ def test_grid_goals_are_cells_inside_the_bounds() -> None:
     proposer.propose(obs)
     assert np.array_equal(proposer.goals, np.rint(proposer.goals))
     assert proposer.goals.min() >= 0 and proposer.goals.max() <= 14
+
+
+def _obs() -> dict[str, np.ndarray]:
+    return {"observation": np.zeros(2), "achieved_goal": np.zeros(2),
+            "desired_goal": np.array([9.0, 9.0])}
+
+
+def test_pretraining_waits_for_the_whole_warm_up() -> None:
+    gan = _Gan()
+    proposer = GoalGANProposer([0, 0], [10, 10], gan, new_goals=2, old_goals=1, attempts=2,
+                               pretrain_after=5, pretrain_iters=(7, 3, 2), seed=0)
+    stored = np.zeros((0, 2))
+    proposer.set_state_source(lambda: (stored, stored))
+    for n in range(5):   # fewer than 5 stored states: the env's own goal, no GAN training
+        stored = np.full((n, 2), 1.0)
+        assert proposer.propose(_obs()) == pytest.approx([9.0, 9.0])
+        proposer.episode_end({"is_success": 0.0})
+    assert gan.calls == [] and proposer.rounds == 0
+    stored = np.array([[1.0, 1.0], [2.0, 2.0], [3.0, 3.0], [4.0, 4.0], [5.0, 5.0]])
+    proposer.propose(_obs())
+    assert len(gan.calls) == 1 and gan.iters[0] == (7, 3, 2)   # its own iterations
+    # all five states, labelled good, in the GAN's [-1, 1]: 1 -> -0.8, ..., 5 -> 0
+    assert set(np.round(gan.calls[0][0][:, 0], 6)) <= {-0.8, -0.6, -0.4, -0.2, 0.0}
+
+
+def test_labels_are_success_rates_over_attempts_reached_at_any_step() -> None:
+    gan = _Gan()
+    proposer = GoalGANProposer([0, 0], [10, 10], gan, new_goals=3, old_goals=0, attempts=2,
+                               goal_noise=0.0, seed=0)
+    ags = np.array([[1.0, 1.0]])
+    proposer.set_state_source(array_source(ags, ags))
+    # goal 0: passed by in one attempt, missed in the other -> 1/2 (GOID); "last" would say 0
+    # goal 1: reached in both -> 1 (too easy); goal 2: never -> 0 (too hard)
+    infos = {(0, 0): {"is_success": 0.0, "behaviour_goal_reached_at": 50},
+             (0, 1): {"is_success": 0.0, "behaviour_goal_reached_at": -1},
+             (1, 0): {"is_success": 1.0, "behaviour_goal_reached_at": 3},
+             (1, 1): {"is_success": 0.0, "behaviour_goal_reached_at": 9},
+             (2, 0): {"is_success": 0.0, "behaviour_goal_reached_at": -1},
+             (2, 1): {"is_success": 0.0, "behaviour_goal_reached_at": -1}}
+    for e in range(6):   # round-robin: goals 0, 1, 2, 0, 1, 2
+        proposer.propose(_obs())
+        proposer.episode_end(infos[(e % 3, e // 3)])
+    assert proposer.successes.tolist() == [[1.0, 0.0], [1.0, 1.0], [0.0, 0.0]]
+    proposer.propose(_obs())   # the round ends
+    assert gan.calls[-1][1].tolist() == [1, 0, 0]
+    assert (proposer.stats["goal/goid_labels"], proposer.stats["goal/easy_labels"],
+            proposer.stats["goal/hard_labels"], proposer.stats["goal/gan_goals"]) == (1, 1, 1, 3)
+    assert proposer.stats["goal/round_success"] == pytest.approx(0.5)
+    assert "goal/round_spread" in proposer.stats and proposer.stats["goal/rounds"] == 1
+
+
+def test_label_reached_must_be_any_or_last() -> None:
+    with pytest.raises(ValueError, match="label_reached='first'"):
+        GoalGANProposer([0, 0], [1, 1], _Gan(), label_reached="first")
+
+
+def _play(proposer: GoalGANProposer, episodes: int) -> list[np.ndarray]:
+    goals = []
+    for e in range(episodes):
+        goals.append(proposer.propose(_obs()))
+        proposer.episode_end({"is_success": float(e % 3 == 0),
+                              "behaviour_goal_reached_at": 5 if e % 2 else -1})
+    return goals
+
+
+def test_checkpoint_mid_round_continues_like_the_uninterrupted_run() -> None:
+    def make() -> GoalGANProposer:
+        gan = LSGAN(2, noise_size=2, generator_layers=(8,), discriminator_layers=(8,),
+                    batch_size=8, seed=3)
+        p = GoalGANProposer([0, 0], [10, 10], gan, new_goals=2, old_goals=1, attempts=2,
+                            gan_iters=(1, 2, 1), pretrain_after=2, seed=4)
+        ags = np.array([[1.0, 1.0], [2.0, 3.0], [4.0, 1.0]])
+        p.set_state_source(array_source(ags, ags))
+        return p
+
+    full = make()
+    _play(full, 5)                       # pretrained at once, 5 episodes of the first round
+    tree, arrays, tensors = state.capture(full)
+    after = _play(full, 12)              # finishes the round, two more rounds
+    resumed = make()
+    state.restore(tree, arrays, tensors, into=resumed)
+    assert resumed.pretrained and resumed.episode == 5   # 5 of the round's 3 x 2 episodes
+
+    again = _play(resumed, 12)
+    assert all(np.array_equal(a, b) for a, b in zip(after, again, strict=True))
+    assert resumed.rounds == full.rounds and len(resumed.collection) == len(full.collection)

@@ -312,4 +312,9 @@ def _goalgan_proposer(config: TrainConfig, env: gym.Env, goal_low: Sequence[floa
     return GoalGANProposer(low, high, gan, gg.new_goals, gg.old_goals, gg.attempts, gg.r_min,
                            gg.r_max, gg.goal_noise, gg.collection_eps,
                            (gg.outer_iters, gg.discriminator_iters, gg.generator_iters),
-                           gg.pretrain_samples, round_goals=exact_cells, seed=config.seed + 5)
+                           gg.pretrain_samples,
+                           pretrain_after=min(gg.pretrain_samples, config.learning_starts),
+                           pretrain_iters=(gg.pretrain_outer_iters, gg.discriminator_iters,
+                                           gg.generator_iters),
+                           label_reached=gg.label_reached,
+                           round_goals=exact_cells, seed=config.seed + 5)

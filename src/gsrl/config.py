@@ -158,8 +158,9 @@ class GoalGANConfig:
     """goals replayed from past GOID goals per round"""
     attempts: int = 2
     """training episodes per goal per round: its success-rate estimate (2: GOID = 1 of 2)"""
-    goal_noise: float = 0.5
-    """std of Gaussian noise added to generated goals, goal units (theirs: 0.5)"""
+    goal_noise: float = 1.5
+    """std of Gaussian noise added to generated goals, goal units (theirs: 0.5 with a success
+    radius of 0.3, i.e. ~1.7 radii; ours is 1.0)"""
     collection_eps: float = 0.3
     """a GOID goal is replayed only if no stored one is this close (theirs: coll_eps 0.3)"""
     noise_size: int = 4
@@ -180,6 +181,11 @@ class GoalGANConfig:
     """generator steps per outer iteration (theirs: 5)"""
     pretrain_samples: int = 1000
     """warm-up achieved goals the GAN is first trained on, all labelled good (smart_init)"""
+    pretrain_outer_iters: int = 5
+    """GAN outer iterations of that pretraining (theirs: as many as a round's)"""
+    label_reached: str = "any"
+    """which episodes reached a goal for its label: any (at some step: their goal_reached,
+    episodes ending on the goal) or last (at the last step, gsrl's success elsewhere)"""
 
 
 @dataclass
@@ -413,10 +419,11 @@ class TrainConfig:
         if gg.r_min > gg.r_max:
             raise ConfigError(f"goalgan.r_min={gg.r_min} must be <= goalgan.r_max={gg.r_max}")
         for name in ("new_goals", "attempts", "noise_size", "batch_size", "outer_iters",
-                     "pretrain_samples"):
+                     "pretrain_samples", "pretrain_outer_iters"):
             _check_range(f"goalgan.{name}", getattr(gg, name), low=1)
         for name in ("old_goals", "discriminator_iters", "generator_iters"):
             _check_range(f"goalgan.{name}", getattr(gg, name), low=0)
+        _check_choice("goalgan.label_reached", gg.label_reached, ("any", "last"))
         _check_range("goalgan.goal_noise", gg.goal_noise, low=0.0)
         _check_range("goalgan.collection_eps", gg.collection_eps, low=0.0)
         _check_range("goalgan.lr", gg.lr, low=0.0, low_open=True)

@@ -36,7 +36,7 @@ from torch import nn
 from gsrl.baselines._buffer import StateSource
 from gsrl.proposers.base import GoalProposer
 
-__all__ = ["LSGAN", "GoalCollection", "GoalGANProposer", "goid_labels"]
+__all__ = ["LSGAN", "GoalCollection", "GoalGANProposer", "goid_labels", "reached", "round_stats"]
 
 
 def goid_labels(success_rates: np.ndarray, r_min: float = 0.1, r_max: float = 0.9
@@ -48,6 +48,41 @@ def goid_labels(success_rates: np.ndarray, r_min: float = 0.1, r_max: float = 0.
     """
     r = np.asarray(success_rates, dtype=np.float64)
     return ((r >= r_min) & (r <= r_max)).astype(np.int64)
+
+
+def round_stats(success_rates: np.ndarray, r_min: float = 0.1, r_max: float = 0.9
+                ) -> dict[str, float]:
+    """What a round's labels say: how many goals fell in each class and how often they were
+    reached (logged once per round, under ``goal/``).
+
+    - ``goal/goid_labels``: GOID goals, ``r_min <= success <= r_max``;
+    - ``goal/easy_labels``: too easy, ``success > r_max``;
+    - ``goal/hard_labels``: too hard, ``success < r_min``;
+    - ``goal/goid_fraction``: the GOID share; ``goal/round_success``: the mean success rate.
+
+    :param success_rates: empirical success rate per goal of the round
+    """
+    r = np.asarray(success_rates, dtype=np.float64)
+    goid = goid_labels(r, r_min, r_max)
+    return {"goal/goid_labels": float(goid.sum()),
+            "goal/easy_labels": float(np.sum(r > r_max)),
+            "goal/hard_labels": float(np.sum(r < r_min)),
+            "goal/goid_fraction": float(goid.mean()) if len(r) else float("nan"),
+            "goal/round_success": float(r.mean()) if len(r) else float("nan")}
+
+
+def reached(info: dict[str, Any], when: str = "any") -> float:
+    """Whether a finished episode reached its behaviour goal, from its last step's info.
+
+    :param info: the last step's info (``is_success``: at the last step;
+        ``behaviour_goal_reached_at``: first step it was reached, ``-1`` never)
+    :param when: ``"any"``: reached at some step (falls back to ``is_success`` when the info
+        lacks the step); ``"last"``: at the last step
+    """
+    last = float(info.get("is_success", 0.0))
+    if when == "any" and "behaviour_goal_reached_at" in info:
+        return float(info["behaviour_goal_reached_at"] > 0 or last > 0)
+    return last
 
 
 def _mlp(sizes: Sequence[int], out_act: nn.Module | None) -> nn.Sequential:
@@ -114,13 +149,17 @@ class LSGAN:
         y = th.as_tensor(np.asarray(labels), dtype=th.float32).reshape(-1, 1)
         assert x.ndim == 2 and len(x) == len(y) and len(x) > 0, (x.shape, y.shape)
         loss_d = loss_g = th.tensor(float("nan"))
+        n = self.batch_size
         for _ in range(outer_iters):
-            for _ in range(discriminator_iters):
-                idx = th.randint(len(x), (self.batch_size,), generator=self.gen_torch)
-                d_real = self.discriminator(x[idx])
-                with th.no_grad():
-                    fake = self.generator(self._noise(self.batch_size))
-                d_fake = self.discriminator(fake)
+            # the generator is fixed during the discriminator steps: draw all their fakes (and
+            # minibatch indices) at once, one forward pass instead of one per step
+            with th.no_grad():
+                fakes = self.generator(self._noise(discriminator_iters * n))
+            indices = th.randint(len(x), (discriminator_iters, n), generator=self.gen_torch)
+            for k in range(discriminator_iters):
+                idx = indices[k]
+                d_real, d_fake = self.discriminator(
+                    th.cat([x[idx], fakes[k * n:(k + 1) * n]])).split(n)
                 yb = y[idx]
                 loss_d = (yb * (d_real - self.b) ** 2 + (1 - yb) * (d_real - self.a) ** 2).mean() \
                     + ((d_fake - self.a) ** 2).mean()
@@ -186,6 +225,13 @@ class GoalGANProposer(GoalProposer):
     :param collection_eps: minimum distance between replayed goals (their ``coll_eps``)
     :param gan_iters: ``(outer, discriminator, generator)`` iterations per round (5, 200, 5)
     :param pretrain_samples: warm-up achieved goals the GAN is pretrained on
+    :param pretrain_after: stored states needed before pretraining (the warm-up's length, so the
+        GAN is pretrained on all of it, not on its first episode)
+    :param pretrain_iters: ``(outer, discriminator, generator)`` iterations of the pretraining
+        (``None``: ``gan_iters``, as their ``smart_init``)
+    :param label_reached: which episodes count as reaching the goal for its label: ``"any"``
+        (reached at some step: their ``goal_reached``, episodes ending on the goal) or
+        ``"last"`` (at the last step, gsrl's success everywhere else)
     :param round_goals: snap goals to integer cells (grid envs)
     :param seed: seed of the proposer's generator
     """
@@ -197,7 +243,9 @@ class GoalGANProposer(GoalProposer):
                  new_goals: int = 8, old_goals: int = 4, attempts: int = 2,
                  r_min: float = 0.1, r_max: float = 0.9, goal_noise: float = 0.5,
                  collection_eps: float = 0.3, gan_iters: tuple[int, int, int] = (5, 200, 5),
-                 pretrain_samples: int = 1000, round_goals: bool = False, seed: int = 0):
+                 pretrain_samples: int = 1000, pretrain_after: int = 1,
+                 pretrain_iters: tuple[int, int, int] | None = None, label_reached: str = "any",
+                 round_goals: bool = False, seed: int = 0):
         super().__init__()
         self.low = np.asarray(low, dtype=np.float64)
         self.high = np.asarray(high, dtype=np.float64)
@@ -209,6 +257,11 @@ class GoalGANProposer(GoalProposer):
         self.collection = GoalCollection(collection_eps)
         self.gan_iters = gan_iters
         self.pretrain_samples = int(pretrain_samples)
+        self.pretrain_after = max(1, int(pretrain_after))
+        self.pretrain_iters = gan_iters if pretrain_iters is None else pretrain_iters
+        if label_reached not in ("any", "last"):
+            raise ValueError(f"label_reached={label_reached!r}: choose 'any' or 'last'")
+        self.label_reached = label_reached
         self.round_goals = bool(round_goals)
         self.rng = np.random.default_rng(seed)
         self.source: StateSource | None = None
@@ -243,11 +296,11 @@ class GoalGANProposer(GoalProposer):
         if self.source is None:
             return False
         _obs, ags = self.source()
-        if len(ags) == 0:
+        if len(ags) < self.pretrain_after:
             return False
         pick = self.rng.integers(len(ags), size=min(self.pretrain_samples, len(ags)))
         unit = self.to_unit(np.asarray(ags[pick], dtype=np.float64))
-        self.gan.train(unit, np.ones(len(unit)), *self.gan_iters)
+        self.gan.train(unit, np.ones(len(unit)), *self.pretrain_iters)
         self.pretrained = True
         return True
 
@@ -260,10 +313,11 @@ class GoalGANProposer(GoalProposer):
         loss_d, loss_g = self.gan.train(self.to_unit(self.goals), labels, *self.gan_iters)
         self.collection.add(self.goals[labels == 1])
         self.rounds += 1
-        self.stats.update({"goal/goid_fraction": float(labels.mean()),
-                           "goal/round_success": float(rates.mean()),
+        self.stats.update(round_stats(rates, self.r_min, self.r_max))
+        self.stats.update({"goal/gan_goals": float(len(labels)),
                            "goal/gan_loss_d": loss_d, "goal/gan_loss_g": loss_g,
-                           "goal/replay_goals": float(len(self.collection))})
+                           "goal/replay_goals": float(len(self.collection)),
+                           "goal/rounds": float(self.rounds)})
 
     def _new_round(self) -> None:
         n_old = self.old_goals if len(self.collection) else 0
@@ -296,5 +350,5 @@ class GoalGANProposer(GoalProposer):
         if self.current is None:
             return
         attempt = self.episode // len(self.goals)
-        self.successes[self.current, attempt] = float(info.get("is_success", 0.0))
+        self.successes[self.current, attempt] = reached(info, self.label_reached)
         self.episode += 1
