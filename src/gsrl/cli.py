@@ -142,19 +142,47 @@ def _tool(name: str) -> str:
 @app.command("eval")
 def eval_(
     run_dir: Annotated[Path, typer.Argument(help="a run directory written by `gsrl train`")],
-    episodes: Annotated[int, typer.Option(help="evaluation episodes")] = 10,
+    episodes: Annotated[int | None, typer.Option(help="evaluation episodes (default 10; 1 "
+                                                 "with --video)", show_default=False)] = None,
     seed: Annotated[int | None, typer.Option(help="evaluation seed")] = None,
+    video: Annotated[Path | None, typer.Option(help="record the episodes to this .mp4 (needs "
+                                               "the video extra) or .gif file")] = None,
+    fps: Annotated[float | None, typer.Option(help="video frames per second (default: the "
+                                              "env's render_fps)", show_default=False)] = None,
+    overlay: Annotated[str | None, typer.Option(help="'graph': draw the run's final graph and "
+                                                "boundary under the maze (point and grid "
+                                                "mazes)")] = None,
 ) -> None:
-    """Load a run's checkpoint and print its success rate on the evaluation goal."""
-    from gsrl.evaluate import evaluate_run
+    """Load a run's checkpoint and print its success rate on the evaluation goal; with --video,
+    record those episodes (one frame after the reset and one after every step)."""
+    if video is None:
+        from gsrl.evaluate import evaluate_run
+
+        if fps is not None or overlay is not None:
+            _fail(f"{'--fps' if fps is not None else '--overlay'} needs --video FILE")
+        try:
+            result = evaluate_run(run_dir, episodes=10 if episodes is None else episodes,
+                                  seed=seed)
+        except ConfigError as exc:
+            _fail(str(exc))
+            return
+        typer.echo(f"success_rate {result.success_rate:.3f} over {result.episodes} episodes "
+                   f"(mean return {result.mean_return:.1f})")
+        return
+    from gsrl.video import record_video
 
     try:
-        result = evaluate_run(run_dir, episodes=episodes, seed=seed)
+        clip = record_video(run_dir, video, episodes=1 if episodes is None else episodes,
+                            fps=fps, seed=seed, overlay=overlay)
     except ConfigError as exc:
         _fail(str(exc))
         return
-    typer.echo(f"success_rate {result.success_rate:.3f} over {result.episodes} episodes "
-               f"(mean return {result.mean_return:.1f})")
+    n = len(clip.episode_lengths)
+    typer.echo(f"success_rate {float(sum(clip.successes)) / n:.3f} over {n} episodes "
+               f"(lengths {', '.join(str(t) for t in clip.episode_lengths)})")
+    h, w = clip.frame_size
+    drawn = f"; graph from {clip.overlay_source}" if clip.overlay_source else ""
+    typer.echo(f"video: {clip.path} ({clip.frames} frames, {w}x{h}, {clip.fps:g} fps{drawn})")
 
 
 @app.command()

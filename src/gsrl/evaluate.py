@@ -7,16 +7,18 @@ MAP runs (``--algo map``) are evaluated with their landmark planner, as during t
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import yaml
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from gsrl.agent import Agent, map_eval_wrapper
 from gsrl.baselines.map import planner_from_config, saved_pool_source
@@ -60,6 +62,16 @@ def load_run_config(run_dir: str | Path) -> TrainConfig:
     return apply_overrides(TrainConfig(), data).validate()
 
 
+@dataclass
+class LoadedRun:
+    """A saved run ready to act: its configuration, its final model and its evaluation env
+    (normalised as in training, wrapped by MAP's planner for MAP runs)."""
+
+    config: TrainConfig
+    model: Any
+    eval_env: VecEnv
+
+
 def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = None
                  ) -> EvalResult:
     """Load ``RUN_DIR/model.zip`` and evaluate it on the run's evaluation goal.
@@ -67,6 +79,31 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
     :param run_dir: a finished run directory
     :param episodes: evaluation episodes
     :param seed: evaluation env seed (default: the run's evaluation seed)
+    """
+    run = load_run(run_dir, episodes=episodes, seed=seed)
+    successes: list[float] = []
+
+    def on_step(locals_: dict, _globals: dict) -> None:
+        if locals_["done"]:
+            successes.append(float(locals_["info"].get("is_success", 0.0)))
+
+    returns, _lengths = evaluate_policy(run.model, run.eval_env, n_eval_episodes=episodes,
+                                        deterministic=True, return_episode_rewards=True,
+                                        callback=on_step)
+    return EvalResult(float(np.mean(successes)), float(np.mean(returns)), episodes)
+
+
+def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
+             env_kwargs: dict[str, Any] | None = None,
+             wrap: Callable[[gym.Env], gym.Env] | None = None) -> LoadedRun:
+    """Load ``RUN_DIR/model.zip`` with the evaluation env :func:`evaluate_run` uses.
+
+    :param run_dir: a finished run directory
+    :param episodes: evaluation episodes the caller will play (checked here: >= 1)
+    :param seed: evaluation env seed (default: the run's evaluation seed)
+    :param env_kwargs: extra env constructor kwargs (``render_mode="rgb_array"``, ...)
+    :param wrap: an outermost env wrapper (see :func:`gsrl.train.make_eval_env`)
+    :raises ConfigError: not a run directory, no model, a missing or unfitting normaliser
     """
     config = load_run_config(run_dir)
     config = config.with_her_backbone(get_preset(config.env).her_backbone)  # as gsrl train did
@@ -106,23 +143,14 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
         planner = planner_from_config(config, value_function(model, levels), source,
                                       max_step=get_preset(config.env).max_step)
         agent = Agent(model, EnvGoalProposer(), None, env, map_eval_wrapper(config, planner))
-    eval_env = make_eval_env(config, agent)
+    eval_env = make_eval_env(config, agent, env_kwargs=env_kwargs, wrap=wrap)
     if stats is not None:
         norm = find_normaliser(eval_env)
         assert norm is not None
         _load_stats(norm, stats, run_dir)
     if seed is not None:
         eval_env.seed(seed)
-    successes: list[float] = []
-
-    def on_step(locals_: dict, _globals: dict) -> None:
-        if locals_["done"]:
-            successes.append(float(locals_["info"].get("is_success", 0.0)))
-
-    returns, _lengths = evaluate_policy(model, eval_env, n_eval_episodes=episodes,
-                                        deterministic=True, return_episode_rewards=True,
-                                        callback=on_step)
-    return EvalResult(float(np.mean(successes)), float(np.mean(returns)), episodes)
+    return LoadedRun(config, model, eval_env)
 
 
 def _load_stats(norm: GoalVecNormalize, stats: dict[str, np.ndarray], run_dir: str | Path

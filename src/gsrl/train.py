@@ -157,16 +157,23 @@ def build_agent(config: TrainConfig) -> Agent:
                       bins=preset.bins)
 
 
-def make_eval_env(config: TrainConfig, agent: Agent | None = None) -> VecEnv:
+def make_eval_env(config: TrainConfig, agent: Agent | None = None,
+                  env_kwargs: dict[str, Any] | None = None,
+                  wrap: Callable[[gym.Env], gym.Env] | None = None) -> VecEnv:
     """Evaluation VecEnv: the real target (the preset's evaluation goal), never wrapped by a
     goal proposer (only by the agent's ``eval_wrapper``, e.g. a planner); seeded apart from
     the training env. With ``normalize``, a :class:`GoalVecNormalize` that does not learn
-    (EvalCallback copies the training statistics into it before every evaluation)."""
+    (EvalCallback copies the training statistics into it before every evaluation).
+
+    :param env_kwargs: extra :func:`make_env` kwargs, e.g. ``render_mode="rgb_array"``
+    :param wrap: an outermost wrapper under the Monitor (the video recorder)"""
 
     def build() -> gym.Env:
-        env = make_env(config.env, evaluation=True)
+        env = make_env(config.env, evaluation=True, **(env_kwargs or {}))
         if agent is not None and agent.eval_wrapper is not None:
             env = agent.eval_wrapper(env)
+        if wrap is not None:
+            env = wrap(env)
         return Monitor(env)
 
     env = DummyVecEnv([build])
