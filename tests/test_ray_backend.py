@@ -194,9 +194,10 @@ def _start(out: Path, store: Path, retries: int) -> subprocess.Popen[str]:
         env={**os.environ, "PYTHONWARNINGS": "ignore", "COLUMNS": "250"})
 
 
-def _kill_after_first_checkpoint(proc: subprocess.Popen[str], store: Path) -> int:
-    """Wait until the task has pushed its first checkpoint, then SIGKILL its worker (its pid
-    is in the train.log it pushed with it)."""
+def _kill_after_first_checkpoint(proc: subprocess.Popen[str], store: Path,
+                                 sig: int = signal.SIGKILL) -> int:
+    """Wait until the task has pushed its first checkpoint, then send ``sig`` to its worker
+    (its pid is in the train.log it pushed with it)."""
     run = store / NAME
     deadline = time.monotonic() + 150
     while not list(run.glob("checkpoints/step_*/manifest.json")):
@@ -204,7 +205,7 @@ def _kill_after_first_checkpoint(proc: subprocess.Popen[str], store: Path) -> in
         assert time.monotonic() < deadline, "no checkpoint reached the storage"
         time.sleep(0.05)
     (pid,) = re.findall(r"task on .*, pid (\d+);", (run / "train.log").read_text())
-    os.kill(int(pid), signal.SIGKILL)
+    os.kill(int(pid), sig)
     assert not (run / "summary.json").exists(), "the run finished before it was killed"
     return int(pid)
 
@@ -237,14 +238,18 @@ def test_a_task_whose_worker_is_killed_is_retried_and_resumes(reference: Path,
 @needs_ray
 def test_rerunning_the_sweep_resumes_a_run_whose_retries_ran_out(reference: Path,
                                                                  tmp_path: Path) -> None:
+    """SIGTERM this time (a node being drained): the run checkpoints at the episode's end,
+    then its worker ends as Ray's handler has it; no retries left, so the sweep records it
+    failed, and the same command resumes it from storage."""
     out, store = tmp_path / "sweep", tmp_path / "store"
     proc = _start(out, store, retries=0)
-    _kill_after_first_checkpoint(proc, store)
+    _kill_after_first_checkpoint(proc, store, signal.SIGTERM)
     code, stdout, stderr = _finish(proc)
     assert code == 1, (stdout, stderr)
     error = (out / "runs" / NAME / "error.txt").read_text().splitlines()[0]
     assert "ray task failed after 0 retries" in error and "again to resume" in error, error
     assert not (store / NAME / "error.txt").exists()   # in storage, the run is unfinished
+    assert "stopped by SIGTERM" in (store / NAME / "train.log").read_text()
 
     again = _start(out, store, retries=0)
     code, stdout, stderr = _finish(again)

@@ -52,6 +52,8 @@ class RunOutcome:
     seconds: float
     summary: dict[str, Any] = field(default_factory=dict)
     error: str = ""
+    signal: int | None = None
+    """the SIGINT/SIGTERM that stopped the run, after it wrote a checkpoint (it can resume)"""
 
 
 def config_from_dict(data: dict[str, Any]) -> TrainConfig:
@@ -124,11 +126,15 @@ def run_job(job: RunJob, on_checkpoint: Callable[[Path], None] | None = None) ->
             return RunOutcome(job.name, "finished", time.perf_counter() - start,
                               summary=result.summary)
         except Exception as exc:
+            from gsrl.train import RunStopped
+
             message = one_line_error(exc)
             details = traceback.format_exc()
             log.write(f"gsrl: run failed: {message}\n{details}")
             write_error(path, message, details)
-            return RunOutcome(job.name, "failed", time.perf_counter() - start, error=message)
+            code = exc.exit_code if isinstance(exc, RunStopped) else 0
+            return RunOutcome(job.name, "failed", time.perf_counter() - start, error=message,
+                              signal=code - 128 if code > 128 else None)
 
 
 def pack_dir(path: Path) -> bytes:

@@ -209,7 +209,10 @@ class RunStorage:
                 self.fs.delete_file(self.run_path(name, f"{ckpt}/{MANIFEST}"))
             inside = [rel for rel in mine if rel.startswith(f"{ckpt}/")]
             for rel in sorted(inside, key=lambda r: r.endswith(f"/{MANIFEST}")):
-                self._upload(mine[rel], self.run_path(name, rel), atomic=False)
+                # the big files as they come (never read without a manifest), the manifest
+                # whole: once it is there, the checkpoint is complete
+                self._upload(mine[rel], self.run_path(name, rel),
+                             atomic=rel.endswith(f"/{MANIFEST}"))
         stale_dirs = {c for rel in theirs if (c := _checkpoint_of(rel)) is not None} \
             - {_checkpoint_of(rel) for rel in mine}
         for ckpt in sorted(stale_dirs):  # 3. what the node no longer has
@@ -341,6 +344,15 @@ def run_job_stored(job: RunJob, uri: str) -> RunOutcome:
 
         outcome = run_job(replace(job, run_dir=str(local), resume=bool(complete)),
                           on_checkpoint=sync)
+        if outcome.signal is not None:
+            # SIGTERM/SIGINT (a node being drained, Ray stopping the worker): train wrote a
+            # checkpoint at the episode's end and stopped. Storage keeps the run resumable
+            # (no error.txt), then the signal does what it would have done without train's
+            # handler: Ray's own ends the worker, so Ray retries the task, which resumes
+            (local / "error.txt").unlink(missing_ok=True)
+            store.push(job.name, local)
+            os.kill(os.getpid(), outcome.signal)
+            return outcome
         store.push(job.name, local)
         return outcome
     finally:

@@ -162,27 +162,32 @@ def _resumable(run_dir: Path, planned: dict[str, Any]) -> bool:
 
 
 def stored_runs(specs: Sequence[RunSpec], resolved: dict[str, dict[str, Any] | None],
-                store: RunStorage, skip: Sequence[str]) -> tuple[list[str], list[str]]:
+                store: RunStorage, skip: Sequence[str]
+                ) -> tuple[list[str], list[str], dict[str, str]]:
     """The resume rule on a storage location: which planned runs (not in ``skip``) finished
-    there and which can continue from a checkpoint there.
+    there, which can continue from a checkpoint there, and why the others there start afresh.
 
-    :return: ``(finished, resumable)`` run names
+    :return: ``(finished, resumable, restarted)``: run names, and run name -> reason
     :raises ConfigError: a run finished in storage with a different configuration than planned
     """
     index = store.index()
     finished, resumable, conflicts = [], [], []
+    restarted: dict[str, str] = {}
     for spec in specs:
         files, planned = index.get(spec.name), resolved[spec.name]
         if spec.name in skip or files is None or planned is None:
             continue
         status = store.status(files)
         if status not in ("finished", "unfinished"):
+            restarted[spec.name] = "failed" if status == "failed" else "no complete checkpoint"
             continue
         recorded = store.recorded_config(spec.name)
         diffs = ["spec.json: missing"] if recorded is None \
             else config_differences(recorded, planned)
         if status == "unfinished":
-            if not diffs:
+            if diffs:
+                restarted[spec.name] = f"another configuration ({'; '.join(diffs[:3])})"
+            else:
                 resumable.append(spec.name)
         elif diffs:
             conflicts.append(f"{spec.name} ({'; '.join(diffs[:3])})")
@@ -192,7 +197,7 @@ def stored_runs(specs: Sequence[RunSpec], resolved: dict[str, dict[str, Any] | N
         raise ConfigError(f"{len(conflicts)} finished run(s) in --storage {store.uri!r} ran a "
                           f"different configuration, e.g. {conflicts[0]}; use another "
                           "--storage or delete those run directories there")
-    return finished, resumable
+    return finished, resumable, restarted
 
 
 def _spec_record(spec: RunSpec, config: dict[str, Any] | None, error: str) -> dict[str, Any]:
@@ -293,8 +298,10 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
     store = open_storage(storage) if storage is not None else None
     from_store: list[str] = []
     resumable_in_store: list[str] = []
+    restarted: dict[str, str] = {}
     if store is not None:
-        from_store, resumable_in_store = stored_runs(specs, resolved, store, result.skipped)
+        from_store, resumable_in_store, restarted = stored_runs(specs, resolved, store,
+                                                                result.skipped)
 
     root.mkdir(parents=True, exist_ok=True)
     (root / "sweep.json").write_text(json.dumps({
@@ -343,6 +350,9 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
               f"{len(seed_list)} seed(s)) -> {root}")
     if result.skipped:
         con.print(f"  {len(result.skipped)} finished already: kept")
+    for name, why in restarted.items():
+        con.print(f"  {name}: in {store.uri if store else ''} but {why}: started afresh",
+                  markup=False)
     by_label: Counter[tuple[str, str]] = Counter(
         (s.algo, errors[s.name]) for s in specs if s.name in errors)
     for (label, error), count in by_label.items():
