@@ -102,7 +102,8 @@ CHOICES = {
 }
 BOOLS = {"graph_stats", "progress_bar", "map.distance_floor", "map.eval_planner",
          "map.train_planner", "normalize", "target_clip"}
-FREE_TEXT = {"env"}  # checked against the env registry (check_env_id), not by validate()
+FREE_TEXT = {"env", "maze"}  # env: checked against the env registry (check_env_id), not by
+# validate(); maze: a file or maze text, checked by gsrl.envs.custom_maze (test_custom_maze.py)
 TRUE_WORDS = {"true", "yes", "1", "on", "false", "no", "0", "off"}
 
 SECTIONS = tuple(name for name, tp in typing.get_type_hints(TrainConfig).items()

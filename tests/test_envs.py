@@ -178,11 +178,63 @@ def test_walls_are_never_crossed(
     start: tuple[str, tuple[float, float]], plan: list[tuple[str, float, float]]
 ) -> None:
     name, point = start
-    env = _POINT_ENVS[name]
+    assert_walls_hold(_POINT_ENVS[name], point, plan)
+
+
+@st.composite
+def generated_mazes(draw: st.DrawFn) -> str:
+    """A random maze in the text format: walls anywhere, S and G on two free cells that are
+    connected (G is picked among the cells reachable from S), a random cell size."""
+    n_rows, n_cols = draw(st.integers(1, 7)), draw(st.integers(2, 7))
+    walls = draw(st.lists(st.lists(st.booleans(), min_size=n_cols, max_size=n_cols),
+                          min_size=n_rows, max_size=n_rows))
+    free = [(r, c) for r in range(n_rows) for c in range(n_cols) if not walls[r][c]]
+    assume(len(free) >= 2)
+    s = draw(st.sampled_from(free))
+    seen, queue = {s}, deque([s])
+    while queue:
+        r, c = queue.popleft()
+        for n in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+            if n in free and n not in seen:
+                seen.add(n)
+                queue.append(n)
+    assume(len(seen) >= 2)
+    g = draw(st.sampled_from(sorted(seen - {s})))
+    rows = ["".join("S" if (r, c) == s else "G" if (r, c) == g else "#" if walls[r][c] else "."
+                    for c in range(n_cols)) for r in range(n_rows)]
+    cell_size = draw(st.sampled_from(["1", "1.5", "2", "5"]))
+    return f"cell_size: {cell_size}\n" + "\n".join(rows) + "\n"
+
+
+@st.composite
+def generated_starts(draw: st.DrawFn) -> tuple[PointMazeEnv, tuple[float, float]]:
+    env = PointMazeEnv(maze=draw(generated_mazes()))
+    targets = _corner_targets(env)
+    if targets and draw(st.booleans()):  # near a wall corner or face
+        base = targets[draw(st.integers(0, len(targets) - 1))]
+        off = draw(st.tuples(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5)))
+        return env, (float(base[0] + off[0]), float(base[1] + off[1]))
+    return env, (draw(st.floats(0.0, env.layout.width)), draw(st.floats(0.0, env.layout.height)))
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(start=generated_starts(), plan=actions)
+def test_walls_of_a_generated_custom_maze_are_never_crossed(
+    start: tuple[PointMazeEnv, tuple[float, float]], plan: list[tuple[str, float, float]]
+) -> None:
+    """The same property on random user mazes (issue 14): walls anywhere, any cell size."""
+    env, point = start
+    assert_walls_hold(env, point, plan)
+
+
+def assert_walls_hold(env: PointMazeEnv, point: tuple[float, float],
+                      plan: list[tuple[str, float, float]]) -> None:
+    """Play ``plan`` from ``point``: no position is in a wall or outside the maze, the stand-off
+    holds, and no straight move between consecutive positions enters a wall."""
     assume(env.is_clear(np.asarray(point, dtype=np.float32)))
     rects = env.wall_rectangles()
-    targets = _corner_targets(env)
     w, h = env.layout.width, env.layout.height
+    targets = _corner_targets(env) or [np.array((0.0, 0.0)), np.array((w, h))]  # no walls
     obs, _ = env.reset(seed=0, options={"start": point})
     prev = obs["observation"].astype(np.float64)
     for kind, u, v in plan:
@@ -208,6 +260,21 @@ def test_walls_are_never_crossed(
         assert np.all(np.abs(cur - prev) <= 1.0 + 1e-5)
         np.testing.assert_array_equal(obs["achieved_goal"], obs["observation"])
         prev = cur
+
+
+def test_grid_random_walk_in_a_custom_maze_stays_free() -> None:
+    maze = "cell_size: 2\n#.S..#\n#.##.#\n#...G#\n"
+    env = GridMazeEnv(maze=maze)
+    assert env.walls.shape == (6, 12)  # 3 x 6 characters of 2 x 2 grid cells
+    env.reset(seed=4)
+    env.action_space.seed(4)
+    visited = set()
+    for _ in range(500):
+        obs, *_ = env.step(env.action_space.sample())
+        x, y = obs["observation"].astype(int)
+        assert not env.walls[y, x]
+        visited.add((int(x), int(y)))
+    assert len(visited) > 10
 
 
 def test_point_slides_along_walls_and_border() -> None:

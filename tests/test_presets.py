@@ -21,6 +21,8 @@ EXPECTED_IDS = {
 }
 # the MuJoCo tasks (tests/test_robotics_envs.py), registered only with the mujoco extra
 ROBOTICS_GYM_IDS = {p.gym_id for p in ROBOTICS_PRESETS.values()} if robotics_available() else set()
+# the families, for gym.make("PointMaze", maze_map=...) (your own maze, issue 14)
+FAMILY_IDS = {"PointMaze", "GridMaze"}
 
 
 def _gsrl_registered_ids() -> set[str]:
@@ -33,7 +35,7 @@ def _gsrl_registered_ids() -> set[str]:
 
 def test_registered_ids_are_exactly_the_presets() -> None:
     assert set(PRESETS) == EXPECTED_IDS
-    assert _gsrl_registered_ids() == EXPECTED_IDS | ROBOTICS_GYM_IDS
+    assert _gsrl_registered_ids() == EXPECTED_IDS | ROBOTICS_GYM_IDS | FAMILY_IDS
     for env_id, preset in PRESETS.items():
         assert isinstance(preset, EnvPreset) and preset.env_id == env_id
         spec = gym.spec(env_id)
@@ -48,7 +50,7 @@ def test_registration_is_idempotent() -> None:
         warnings.simplefilter("error")
         importlib.reload(gsrl.envs)
         gsrl.envs.register_envs()
-    assert _gsrl_registered_ids() == EXPECTED_IDS | ROBOTICS_GYM_IDS
+    assert _gsrl_registered_ids() == EXPECTED_IDS | ROBOTICS_GYM_IDS | FAMILY_IDS
 
 
 @pytest.mark.parametrize("env_id", sorted(EXPECTED_IDS))

@@ -33,6 +33,8 @@ def _fail(message: str) -> None:
 @app.command()
 def train(
     env: Annotated[str | None, typer.Option(help="environment id (see `gsrl envs`)")] = None,
+    maze: Annotated[Path | None, typer.Option(help="your own maze file (# wall, . free, S, G) "
+                                              "for --env PointMaze or GridMaze (-Far)")] = None,
     algo: Annotated[str | None, typer.Option(help="gsrl, her, cher, goalgan, map or mega")] = None,
     steps: Annotated[int | None, typer.Option(help="total env steps")] = None,
     seed: Annotated[int | None, typer.Option(help="random seed")] = None,
@@ -63,7 +65,7 @@ def train(
     try:
         if resume is not None:
             given = {"--env": env, "--algo": algo, "--seed": seed, "--config": config,
-                     "--run-dir": run_dir, "--set": set_ or None}
+                     "--run-dir": run_dir, "--set": set_ or None, "--maze": maze}
             clash = [name for name, value in given.items() if value is not None]
             if clash or overwrite:
                 raise ConfigError(f"--resume continues a run with its own config.yaml; drop "
@@ -78,7 +80,8 @@ def train(
                        f"{cfg.steps} steps -> {target}")
         else:
             cfg = build_config(config, set_ or [], env=env, algo=algo, steps=steps, seed=seed,
-                               progress_bar=progress, checkpoint_every=checkpoint_every)
+                               progress_bar=progress, checkpoint_every=checkpoint_every,
+                               maze=None if maze is None else str(maze))
             check_env_id(cfg.env)
             target = run_dir if run_dir is not None else default_run_dir(cfg, out)
             started = (f"gsrl: training {cfg.algo} on {cfg.env} for {cfg.steps} steps "
@@ -186,11 +189,26 @@ def eval_(
 
 
 @app.command()
-def envs() -> None:
+def envs(
+    maze: Annotated[Path | None, typer.Option(help="check your own maze file: print it and "
+                                              "its shortest path")] = None,
+) -> None:
     """List the built-in environment ids, one line each (the MuJoCo tasks with the mujoco extra;
-    `gsrl train --env` also takes any other Gymnasium-Robotics GoalEnv id, e.g. FetchReach-v4)."""
+    `gsrl train --env` also takes any other Gymnasium-Robotics GoalEnv id, e.g. FetchReach-v4).
+    With --maze: the maze as gsrl reads it, its shortest path and the env ids it trains as."""
     from gsrl.envs.presets import available_presets
 
+    if maze is not None:
+        from gsrl.envs.custom_maze import MazeError, describe_maze
+
+        try:
+            lines = describe_maze(maze)
+        except MazeError as exc:
+            _fail(str(exc))
+            return
+        for line in lines:
+            typer.echo(line)
+        return
     presets = available_presets()
     width = max(len(k) for k in presets)
     for env_id, preset in presets.items():
@@ -243,6 +261,9 @@ def compare(
                                                 "local Ray)")] = None,
     workers: Annotated[int | None, typer.Option(help="parallel runs (default: the number of "
                                                 "cores)")] = None,
+    maze: Annotated[Path | None, typer.Option(help="your own maze file for the envs PointMaze, "
+                                              "GridMaze (-Far): --set maze=FILE, checked "
+                                              "first")] = None,
     storage: Annotated[str | None, _STORAGE] = None,
     max_retries: Annotated[int, _MAX_RETRIES] = 3,
 ) -> None:
@@ -251,6 +272,12 @@ def compare(
     from gsrl.experiments.sweep import compare as run_compare
 
     try:
+        if maze is not None:   # a bad maze or env stops the sweep before anything is written
+            from gsrl.config import TrainConfig, resolve_maze
+
+            for env_id in split_list(envs):
+                resolve_maze(TrainConfig(env=env_id, maze=str(maze))).validate()
+            set_ = [*(set_ or []), f"maze={maze}"]
         result = run_compare(split_list(envs), split_list(algos), seeds, out, steps=steps,
                              sets=set_ or [], algo_sets=set_algo or [], config_file=config,
                              backend=backend, workers=workers, address=address,

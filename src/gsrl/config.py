@@ -245,6 +245,10 @@ class TrainConfig:
 
     env: str = "PointMaze-U"
     """environment id (see `gsrl envs`)"""
+    maze: str = ""
+    """a custom maze for env PointMaze, PointMaze-Far, GridMaze or GridMaze-Far: a file path
+    or the maze text (# wall, . free, S start, G goal; README "Your own maze"); the run
+    records the text and trains on env {family}-{maze name}(-Far)"""
     algo: str = "gsrl"
     """method: gsrl (the paper), her (DDPG/DQN + HER alone), or a baseline: cher, goalgan,
     map, mega"""
@@ -342,8 +346,13 @@ class TrainConfig:
 
         Types are checked too (floats finite, integers within int64), so a configuration built
         in Python (``TrainConfig(steps="10")``) fails here, not deep inside training.
+
+        With a ``maze``, its env id (``env``) is registered in this process
+        (:func:`register_maze`), so every process that validates the config knows the env.
         """
         _check_types(self)
+        if self.maze:
+            register_maze(self)
         _check_choice("algo", self.algo, ALGOS)
         _check_choice("backbone", self.backbone, BACKBONES)
         _check_choice("goal_selection_strategy", self.goal_selection_strategy,
@@ -467,6 +476,48 @@ class TrainConfig:
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples as lists), suitable for YAML/JSON."""
         return _plain(dataclasses.asdict(self))
+
+
+def resolve_maze(config: TrainConfig) -> TrainConfig:
+    """``config`` with its ``maze`` read (a file path becomes the maze text) and ``env`` the
+    maze's id, ``{family}-{name}`` or ``{family}-{name}-Far`` (:func:`gsrl.envs.presets.
+    custom_maze_id`); unchanged without a maze.
+
+    :raises ConfigError: a malformed maze (one line, with the row and column), or an env that
+        is not a maze family
+    """
+    if not config.maze:
+        return config
+    from gsrl.envs.custom_maze import MazeError, load_maze, maze_text
+    from gsrl.envs.presets import custom_maze_id
+
+    try:
+        layout = load_maze(config.maze)
+        env = custom_maze_id(config.env, layout)
+    except (MazeError, ValueError) as exc:
+        raise ConfigError(str(exc)) from None
+    return dataclasses.replace(config, env=env, maze=maze_text(layout))
+
+
+def register_maze(config: TrainConfig) -> None:
+    """Register ``config.maze`` as ``config.env`` for :func:`gsrl.envs.presets.get_preset`.
+
+    :raises ConfigError: a malformed maze, or ``env`` is not the maze's id
+    """
+    from gsrl.envs.custom_maze import MazeError, load_maze
+    from gsrl.envs.presets import custom_maze_id, register_custom_maze
+
+    try:
+        layout = load_maze(config.maze)
+        expected = custom_maze_id(config.env, layout)
+        if expected != config.env:
+            raise ConfigError(f"env={config.env!r} with maze {layout.name!r}: the env id of a "
+                              f"custom maze is {expected!r} (build_config and gsrl set it)")
+        register_custom_maze(config.env, layout)
+    except (MazeError, ValueError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(str(exc)) from None
 
 
 def _plain(value: Any) -> Any:
@@ -735,7 +786,8 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
 
 def build_config(file: str | Path | None = None, sets: list[str] | None = None,
                  **fields: Any) -> TrainConfig:
-    """Defaults, then the YAML ``file``, then explicit ``fields`` (CLI flags), then ``sets``.
+    """Defaults, then the YAML ``file``, then explicit ``fields`` (CLI flags), then ``sets``;
+    a ``maze`` is then read and ``env`` set to its id (:func:`resolve_maze`).
 
     :param file: optional YAML config file
     :param sets: ``key=value`` strings (``--set``)
@@ -755,6 +807,7 @@ def build_config(file: str | Path | None = None, sets: list[str] | None = None,
         parsed = parse_set_options(sets)
         config = apply_overrides(config, parsed)
         given |= set(parsed)
+    config = resolve_maze(config)
     return apply_variant(config.validate(), given).validate()
 
 

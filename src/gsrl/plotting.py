@@ -256,8 +256,9 @@ def maze_geometry(env_id: str) -> tuple[list[tuple[float, float, float, float]],
     """Wall rectangles and the outer box of a built-in maze, **in goal coordinates**.
 
     The layout is found from the env's registration kwargs (``gymnasium.spec(id).kwargs
-    ["layout"]``). World ``(0, 0)`` sits at the preset's ``goal_low`` (0 for the point mazes;
-    -0.5 for the grid mazes, whose cell ``(x, y)`` is the unit square around goal ``(x, y)``).
+    ["layout"]``), or a custom maze's preset (:func:`register_run_maze`). World ``(0, 0)``
+    sits at the preset's ``goal_low`` (0 for the point mazes; -0.5 for the grid mazes, whose
+    cell ``(x, y)`` is the unit square around goal ``(x, y)``).
 
     :param env_id: e.g. ``"PointMaze-U"``
     :return: ``(walls [(x0, y0, x1, y1)], box (x0, y0, x1, y1))``, or ``None`` for an env
@@ -270,9 +271,11 @@ def maze_geometry(env_id: str) -> tuple[list[tuple[float, float, float, float]],
     from gsrl.envs.presets import get_preset
 
     try:
-        name = gymnasium.spec(env_id).kwargs.get("layout")
+        preset = get_preset(env_id)
+        # a custom maze's preset holds its layout; a built-in id's registration names it
+        name = preset.kwargs.get("layout") or gymnasium.spec(env_id).kwargs.get("layout")
         layout = get_layout(name) if name is not None else None
-        origin = np.asarray(get_preset(env_id).goal_low, dtype=float)
+        origin = np.asarray(preset.goal_low, dtype=float)
     except (gymnasium.error.Error, KeyError, ValueError, TypeError):
         return None
     if layout is None or origin.size != 2:
@@ -448,6 +451,24 @@ def plot_map_row(npz_paths: Sequence[str | Path], out_png: str | Path, title: st
     return out
 
 
+def register_run_maze(run_dir: str | Path) -> None:
+    """Make a run's custom maze (``maze`` in its ``config.yaml``) known to
+    :func:`maze_geometry` in this process, so its map shows the walls; a run without one, or
+    an unreadable config, is left alone (the map is drawn without walls)."""
+    import yaml
+
+    from gsrl.envs.custom_maze import MazeError, load_maze
+    from gsrl.envs.presets import register_custom_maze
+
+    path = Path(run_dir) / "config.yaml"
+    try:
+        config = yaml.safe_load(path.read_text()) if path.is_file() else None
+        if isinstance(config, dict) and config.get("maze") and config.get("env"):
+            register_custom_maze(str(config["env"]), load_maze(str(config["maze"])))
+    except (OSError, yaml.YAMLError, MazeError, ValueError):
+        return
+
+
 def plot_run_maps(run_dir: str | Path, episodes: Sequence[int] | None = None) -> list[Path]:
     """``gsrl map``: one PNG per saved snapshot of a run (``maps/episode_{n:05d}.png``).
 
@@ -456,6 +477,7 @@ def plot_run_maps(run_dir: str | Path, episodes: Sequence[int] | None = None) ->
     :raises FileNotFoundError: a requested episode has no snapshot (the message lists the
         saved ones)
     """
+    register_run_maze(run_dir)
     maps = Path(run_dir) / "maps"
     saved = sorted(maps.glob("episode_*.npz"))
     if episodes is None:
@@ -491,6 +513,7 @@ def plot_sweep(sweep_dir: str | Path) -> list[Path]:
             for run in runs["run"]:
                 snaps = sorted((root / RUNS_SUBDIR / str(run) / "maps").glob("episode_*.npz"))
                 if snaps:
+                    register_run_maze(root / RUNS_SUBDIR / str(run))
                     written.append(plot_map_row(snaps, root / "plots" / "maps" / f"{run}.png",
                                                 title=f"{run}: the map (Fig. 8 style)"))
                     break

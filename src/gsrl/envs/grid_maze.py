@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -17,7 +18,8 @@ from gsrl.envs._common import (
     check_maze_arguments,
     draw_disk,
 )
-from gsrl.envs.layouts import MazeLayout, get_layout
+from gsrl.envs.custom_maze import check_grid_cell_size, resolve_layout
+from gsrl.envs.layouts import MazeLayout
 
 __all__ = ["ACTION_DELTAS", "ACTION_NAMES", "GridMazeEnv"]
 
@@ -94,6 +96,14 @@ class GridMazeEnv(GoalRewardMixin, gym.Env):
 
     :param layout: layout name (``"U"``, ``"S"``, ``"M"``, ``"L"``) or a :class:`MazeLayout`
         (its cell size must be a whole number of units).
+    :param maze: instead of ``layout``: a maze file path or the maze text (``#`` wall, ``.``
+        free, ``S`` start, ``G`` goal; :mod:`gsrl.envs.custom_maze`); each character is
+        ``cell_size x cell_size`` grid cells.
+    :param maze_map: instead of ``layout``: a Gymnasium-Robotics style map, rows top first of
+        ``1`` (wall), ``0`` (free), ``"r"`` (start), ``"g"`` (goal).
+    :param cell_size: with ``maze_map``: grid cells per map cell and side (default 1).
+    :param reset_cell: with ``maze_map``: the start cell ``(row, col)`` instead of an ``"r"``.
+    :param goal_cell: with ``maze_map``: the goal cell ``(row, col)`` instead of a ``"g"``.
     :param goal_mode: ``"uniform"`` or ``"far"``.
     :param start_noise: integer half-width of the start noise, in cells.
     :param distance_threshold: success radius in cells (``0.5`` = same cell).
@@ -112,9 +122,16 @@ class GridMazeEnv(GoalRewardMixin, gym.Env):
         distance_threshold: float = 0.5,
         render_mode: str | None = None,
         render_pixels_per_cell: int = 12,
+        maze: str | None = None,
+        maze_map: Sequence[Sequence[Any]] | None = None,
+        cell_size: float | None = None,
+        reset_cell: Sequence[int] | None = None,
+        goal_cell: Sequence[int] | None = None,
     ) -> None:
         super().__init__()
-        self.layout: MazeLayout = get_layout(layout)
+        self.layout: MazeLayout = resolve_layout(layout, maze, maze_map, cell_size, reset_cell,
+                                                 goal_cell)
+        check_grid_cell_size(self.layout)
         check_maze_arguments(type(self).__name__, goal_mode, self.GOAL_MODES,
                              distance_threshold, render_mode, self.metadata["render_modes"],
                              render_pixels_per_cell)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -17,7 +18,8 @@ from gsrl.envs._common import (
     check_maze_arguments,
     draw_disk,
 )
-from gsrl.envs.layouts import MazeLayout, get_layout
+from gsrl.envs.custom_maze import resolve_layout
+from gsrl.envs.layouts import MazeLayout
 
 __all__ = ["WALL_MARGIN", "PointMazeEnv"]
 
@@ -121,6 +123,13 @@ class PointMazeEnv(GoalRewardMixin, gym.Env):
     ## Arguments
 
     :param layout: layout name (``"U"``, ``"S"``, ``"M"``, ``"L"``) or a :class:`MazeLayout`.
+    :param maze: instead of ``layout``: a maze file path or the maze text (``#`` wall, ``.``
+        free, ``S`` start, ``G`` goal; :mod:`gsrl.envs.custom_maze`).
+    :param maze_map: instead of ``layout``: a Gymnasium-Robotics style map, rows top first of
+        ``1`` (wall), ``0`` (free), ``"r"`` (start), ``"g"`` (goal).
+    :param cell_size: with ``maze_map``: the side of one cell (default 1).
+    :param reset_cell: with ``maze_map``: the start cell ``(row, col)`` instead of an ``"r"``.
+    :param goal_cell: with ``maze_map``: the goal cell ``(row, col)`` instead of a ``"g"``.
     :param goal_mode: ``"uniform"`` (training goals uniform over free space) or ``"far"``
         (always the layout's far goal).
     :param start_noise: half-width of the uniform noise added to the start position.
@@ -140,9 +149,15 @@ class PointMazeEnv(GoalRewardMixin, gym.Env):
         distance_threshold: float = 1.0,
         render_mode: str | None = None,
         render_pixels_per_unit: int = 12,
+        maze: str | None = None,
+        maze_map: Sequence[Sequence[Any]] | None = None,
+        cell_size: float | None = None,
+        reset_cell: Sequence[int] | None = None,
+        goal_cell: Sequence[int] | None = None,
     ) -> None:
         super().__init__()
-        self.layout: MazeLayout = get_layout(layout)
+        self.layout: MazeLayout = resolve_layout(layout, maze, maze_map, cell_size, reset_cell,
+                                                 goal_cell)
         check_maze_arguments(type(self).__name__, goal_mode, self.GOAL_MODES,
                              distance_threshold, render_mode, self.metadata["render_modes"],
                              render_pixels_per_unit)

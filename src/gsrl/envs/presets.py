@@ -24,21 +24,27 @@ from __future__ import annotations
 
 import functools
 import importlib.util
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
 
-from gsrl.envs.layouts import LAYOUTS
+from gsrl.envs.layouts import LAYOUTS, MazeLayout
 
 __all__ = [
+    "MAZE_FAMILIES",
     "PRESETS",
     "ROBOTICS_PRESETS",
     "EnvPreset",
     "available_presets",
+    "custom_maze_id",
+    "episode_steps",
     "get_preset",
     "make_env",
+    "maze_preset",
+    "register_custom_maze",
     "robotics_available",
 ]
 
@@ -112,48 +118,96 @@ class EnvPreset:
             object.__setattr__(self, "gym_id", self.env_id)
 
 
+ENTRY_POINTS: dict[str, str] = {
+    "PointMaze": "gsrl.envs.point_maze:PointMazeEnv",
+    "GridMaze": "gsrl.envs.grid_maze:GridMazeEnv",
+}
+"""Lazy ``module:Class`` entry point of each env family (the id prefix)."""
+
+
+def episode_steps(layout: MazeLayout) -> tuple[int, int]:
+    """Training and evaluation episode lengths of a maze layout: the paper's 200 and 500
+    (F.2), or more for a maze whose start-to-goal corridor is longer than the L maze's, at
+    the L maze's steps per unit of corridor (200 / 150 and 500 / 150 of
+    :attr:`~gsrl.envs.layouts.MazeLayout.cell_path_length`). Every built-in layout gets
+    200 and 500.
+
+    :param layout: a layout whose goal is reachable
+    """
+    path = layout.cell_path_length
+    train = max(TRAIN_EPISODE_STEPS, math.ceil(path * TRAIN_EPISODE_STEPS / _L_PATH - 1e-9))
+    evaluate = max(EVAL_EPISODE_STEPS, math.ceil(path * EVAL_EPISODE_STEPS / _L_PATH - 1e-9))
+    return train, evaluate
+
+
+_L_PATH = 150.0  # the L maze's cell path: the longest built-in corridor for 200/500 steps
+
+
+def maze_preset(family: str, name: str, layout: MazeLayout, far: bool,
+                custom: bool = False) -> EnvPreset:
+    """The preset of one maze env: ``{family}-{name}`` (``-Far``: training on the far goal).
+
+    Goal bounds, episode lengths (:func:`episode_steps`) and ``|A|`` (the run's, 3^d by
+    default) follow from the layout; built-in and custom mazes share this code.
+
+    :param family: ``"PointMaze"`` or ``"GridMaze"``
+    :param name: the layout's name in the id
+    :param layout: the layout
+    :param far: train on the far goal (else uniform goals over free space)
+    :param custom: a user's maze: made from the family's id with the layout object in
+        ``kwargs`` (not registered with Gymnasium)
+    """
+    w, h = layout.width, layout.height
+    size = f"{w:g}x{h:g}"
+    train_goals = "far goal" if far else "uniform goals"
+    env_id = f"{family}-{name}{'-Far' if far else ''}"
+    train_steps, eval_steps = episode_steps(layout)
+    extra: dict[str, Any] = {}
+    if custom:  # made as gymnasium.make(family, layout=...): see make_env
+        extra = {"gym_id": family,
+                 "kwargs": {"layout": layout, "goal_mode": "far" if far else "uniform"}}
+    if family == "PointMaze":
+        far_goal = f"({layout.far_goal[0]:g}, {layout.far_goal[1]:g})"
+        return EnvPreset(
+            env_id=env_id,
+            description=f"2D point, {size} {name}-maze, {train_goals} in training; test goal "
+                        f"{far_goal}",
+            train_episode_steps=train_steps,
+            eval_episode_steps=eval_steps,
+            eval_kwargs={"goal_mode": "far"},
+            goal_low=(0.0, 0.0),
+            goal_high=(float(w), float(h)),
+            discrete_actions=False,
+            max_step=1.0,
+            exact_cells=False,
+            her_backbone=False,
+            **extra,
+        )
+    gx, gy = int(layout.far_goal[0]), int(layout.far_goal[1])
+    return EnvPreset(
+        env_id=env_id,
+        description=f"discrete {size} grid {name}-maze, 8 moves + stay, {train_goals} in "
+                    f"training; test goal cell ({gx}, {gy})",
+        train_episode_steps=train_steps,
+        eval_episode_steps=eval_steps,
+        eval_kwargs={"goal_mode": "far"},
+        goal_low=(-0.5, -0.5),
+        goal_high=(w - 0.5, h - 0.5),
+        discrete_actions=True,
+        max_step=1.0,
+        exact_cells=True,
+        her_backbone=False,
+        **extra,
+    )
+
+
 def _build_presets() -> dict[str, EnvPreset]:
     presets: dict[str, EnvPreset] = {}
     for name, layout in LAYOUTS.items():
-        w, h = layout.width, layout.height
-        far = f"({layout.far_goal[0]:g}, {layout.far_goal[1]:g})"
-        size = f"{w:g}x{h:g}"
-        for suffix, train_goals in (("", "uniform goals"), ("-Far", "far goal")):
-            env_id = f"PointMaze-{name}{suffix}"
-            presets[env_id] = EnvPreset(
-                env_id=env_id,
-                description=(
-                    f"2D point, {size} {name}-maze, {train_goals} in training; test goal {far}"
-                ),
-                train_episode_steps=TRAIN_EPISODE_STEPS,
-                eval_episode_steps=EVAL_EPISODE_STEPS,
-                eval_kwargs={"goal_mode": "far"},
-                goal_low=(0.0, 0.0),
-                goal_high=(float(w), float(h)),
-                discrete_actions=False,
-                max_step=1.0,
-                exact_cells=False,
-                her_backbone=False,
-            )
-        gx, gy = int(layout.far_goal[0]), int(layout.far_goal[1])
-        for suffix, train_goals in (("", "uniform goals"), ("-Far", "far goal")):
-            env_id = f"GridMaze-{name}{suffix}"
-            presets[env_id] = EnvPreset(
-                env_id=env_id,
-                description=(
-                    f"discrete {size} grid {name}-maze, 8 moves + stay, {train_goals} in "
-                    f"training; test goal cell ({gx}, {gy})"
-                ),
-                train_episode_steps=TRAIN_EPISODE_STEPS,
-                eval_episode_steps=EVAL_EPISODE_STEPS,
-                eval_kwargs={"goal_mode": "far"},
-                goal_low=(-0.5, -0.5),
-                goal_high=(w - 0.5, h - 0.5),
-                discrete_actions=True,
-                max_step=1.0,
-                exact_cells=True,
-                her_backbone=False,
-            )
+        for family in ("PointMaze", "GridMaze"):
+            for far in (False, True):
+                preset = maze_preset(family, name, layout, far)
+                presets[preset.env_id] = preset
     return presets
 
 
@@ -264,11 +318,52 @@ def _generic_preset(env_id: str) -> EnvPreset:
         discrete_actions=info["discrete_actions"], max_step=None, exact_cells=False,
         bins=info["bins"], goal_dim=info["goal_dim"], generic=True)
 
-ENTRY_POINTS: dict[str, str] = {
-    "PointMaze": "gsrl.envs.point_maze:PointMazeEnv",
-    "GridMaze": "gsrl.envs.grid_maze:GridMazeEnv",
-}
-"""Lazy ``module:Class`` entry point of each env family (the id prefix)."""
+
+
+MAZE_FAMILIES = tuple(ENTRY_POINTS)
+"""The env families a custom maze can be used with."""
+
+_CUSTOM: dict[str, EnvPreset] = {}  # custom maze presets registered in this process, by id
+
+
+def custom_maze_id(env: str, layout: MazeLayout) -> str:
+    """The id a custom maze trains under: ``{family}-{name}``, ``-Far`` for far-goal training.
+
+    :param env: ``PointMaze``, ``PointMaze-Far``, ``GridMaze`` or ``GridMaze-Far``; or the
+        custom id itself (``PointMaze-corridor``)
+    :param layout: the maze (its name goes into the id)
+    :raises ValueError: ``env`` is not one of these
+    """
+    family, _, rest = env.partition("-")
+    far = rest.endswith("Far") and rest in ("Far", f"{layout.name}-Far")
+    if family not in MAZE_FAMILIES or rest not in ("", "Far", layout.name, f"{layout.name}-Far"):
+        allowed = ", ".join(f"{f}{s}" for f in MAZE_FAMILIES for s in ("", "-Far"))
+        raise ValueError(f"a custom maze goes with env {allowed}, not {env!r}")
+    return f"{family}-{layout.name}{'-Far' if far else ''}"
+
+
+def register_custom_maze(env_id: str, layout: MazeLayout) -> EnvPreset:
+    """Make a custom maze's id known to :func:`get_preset` and :func:`make_env` in this
+    process (again with the same layout: a no-op; with another layout of the same name: the
+    new one replaces it). Gymnasium's registry is not touched: :func:`make_env` makes the env
+    as ``gymnasium.make(family, layout=layout)``.
+
+    :param env_id: :func:`custom_maze_id` of the maze
+    :param layout: the maze
+    :raises ValueError: a malformed id, or a GridMaze with a fractional cell size
+    """
+    expected = custom_maze_id(env_id, layout)
+    if expected != env_id:
+        raise ValueError(f"{env_id!r} is not a custom maze id; use {expected!r}")
+    family, far = env_id.split("-")[0], env_id.endswith("-Far")
+    if family == "GridMaze":
+        from gsrl.envs.custom_maze import check_grid_cell_size
+
+        check_grid_cell_size(layout)
+    known = _CUSTOM.get(env_id)
+    if known is None or known.kwargs["layout"] != layout:
+        known = _CUSTOM[env_id] = maze_preset(family, layout.name, layout, far, custom=True)
+    return known
 
 
 def registration_kwargs(env_id: str) -> dict[str, Any]:
@@ -290,6 +385,13 @@ def get_preset(env_id: str) -> EnvPreset:
     """
     if env_id in PRESETS:
         return PRESETS[env_id]
+    if env_id in _CUSTOM:
+        return _CUSTOM[env_id]
+    family = env_id.split("-")[0]
+    if family in MAZE_FAMILIES:  # not a Gymnasium-Robotics id, though "PointMaze" is registered
+        raise KeyError(f"no gsrl preset for env id {env_id!r}; known ids: "
+                       f"{', '.join(available_presets())} (a custom maze: --env {family} "
+                       "--maze FILE, or the config key maze)")
     env_id = env_id.removeprefix("gsrl/")  # the MuJoCo tasks' Gymnasium ids
     available = robotics_available()
     if env_id in ROBOTICS_PRESETS:
@@ -327,7 +429,10 @@ def make_env(
     :raises KeyError: unknown id.
     """
     preset = get_preset(env_id)
-    make_kwargs: dict[str, Any] = dict(preset.eval_kwargs) if evaluation else {}
+    # a custom maze: its layout (and training goal mode) go with the family's id
+    make_kwargs: dict[str, Any] = dict(preset.kwargs) if env_id in _CUSTOM else {}
+    if evaluation:
+        make_kwargs.update(preset.eval_kwargs)
     make_kwargs.update(kwargs)
     steps = make_kwargs.pop(
         "max_episode_steps",
