@@ -4,8 +4,8 @@
 #   make test    - create .venv on first use, then run the test suite (slow tests excluded)
 # Both are idempotent: the venv is rebuilt only when pyproject.toml changes (or EXTRAS does).
 # EXTRAS=dev,mujoco adds the MuJoCo tasks (AntMaze, FetchPush) and their tests, and video the
-# mp4 writer of `gsrl eval --video`:
-#   make test EXTRAS=dev,mujoco,video   (what CI runs, .ci/run)
+# mp4 writer of `gsrl eval --video`, and ray the Ray backend (`gsrl compare --backend ray`):
+#   make test EXTRAS=dev,mujoco,video,ray   (what CI runs, .ci/run)
 
 PYTHON ?= python3
 VENV   := .venv

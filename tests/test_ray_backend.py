@@ -23,12 +23,18 @@ from gsrl.config import ConfigError
 from gsrl.experiments.backends import ray_available
 from resume_helpers import logged_rows
 
-pyarrow = pytest.importorskip("pyarrow", reason="--storage needs pyarrow: pip install 'gsrl[ray]'")
+# CI sets GSRL_REQUIRE_RAY: there a missing ray extra fails instead of skipping these tests
+REQUIRED = bool(os.environ.get("GSRL_REQUIRE_RAY"))
+if REQUIRED:
+    import pyarrow  # noqa: F401
+    import ray  # noqa: F401
+else:
+    pytest.importorskip("pyarrow", reason="--storage needs pyarrow: pip install 'gsrl[ray]'")
 
 from gsrl.experiments.storage import RunStorage, open_storage  # noqa: E402
 from gsrl.experiments.sweep import compare  # noqa: E402
 
-needs_ray = pytest.mark.skipif(not ray_available(),
+needs_ray = pytest.mark.skipif(not REQUIRED and not ray_available(),
                                reason="Ray is not installed: pip install 'gsrl[ray]'")
 
 NAME = "PointMaze-U__gsrl__0"
