@@ -175,6 +175,10 @@ def test_bad_mechanism_arguments_are_errors() -> None:
         GSRLProposer(feed, sel, novelty=-1.0)
     with pytest.raises(ValueError, match="last"):
         GSRLProposer(feed, sel, last="never")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="target_share"):
+        GSRLProposer(feed, sel, target_share=1.5)
+    with pytest.raises(ValueError, match="give_up"):
+        GSRLProposer(feed, sel, give_up=-1)
 
 
 def _value_and_reach(obs: np.ndarray, ag: np.ndarray, goals: np.ndarray) -> np.ndarray:
@@ -239,3 +243,95 @@ def test_the_hop_cutoff_keeps_goals_near_the_start_on_the_graph() -> None:
     # radius 3: the dead end (V = 0) is in reach again
     p = _dead_end_proposer("degree", 0.0, "always", HopCutoff(initial=3))
     assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [2.5, 0.5]
+
+
+def test_target_share_pursues_the_real_target_only_once_its_cell_is_known() -> None:
+    proposer = _proposer(n_groups=1)
+    proposer.target_share = 0.5
+    _walk(proposer.feed, [(0.5 + x, 0.5) for x in range(6)])   # cells (0,0) .. (5,0)
+    picks = []
+    for _ in range(40):  # the target (14.5, 0.5) is in cell (14, 0): not a node yet
+        proposer.feed.start_episode(_reset_obs((0.5, 0.5)))
+        picks.append(proposer.propose(_reset_obs((0.5, 0.5))).tolist())
+        assert proposer.stats["goal/target_known"] == 0.0
+    assert picks == [[2.5, 0.5]] * 40                             # always Eq. (4)
+    _walk(proposer.feed, [(5.5 + x, 0.5) for x in range(10)])  # on to cell (14, 0)
+    draws = np.random.default_rng(7)
+    proposer.rng = np.random.default_rng(7)
+    for _ in range(200):
+        proposer.feed.start_episode(_reset_obs((0.5, 0.5)))
+        goal = proposer.propose(_reset_obs((0.5, 0.5)))
+        pursued = bool(draws.random() < 0.5)                    # the same draws, replayed
+        assert proposer.stats["goal/target_pursued"] == float(pursued)
+        if pursued:
+            np.testing.assert_array_equal(goal, TARGET)
+            assert not proposer._chose                         # the cutoff does not learn
+        else:
+            np.testing.assert_array_equal(goal, [2.5, 0.5])
+
+
+def test_give_up_skips_a_goal_missed_k_times_in_a_row_until_it_is_reached() -> None:
+    proposer = _proposer(n_groups=1)
+    proposer.give_up = 2
+    _walk(proposer.feed, [(0.5 + x, 0.5) for x in range(6)])   # cells (0,0) .. (5,0)
+    cell = proposer.feed.discretiser
+
+    def episode(reached: bool) -> list[float]:
+        proposer.feed.start_episode(_reset_obs((0.5, 0.5)))
+        goal = proposer.propose(_reset_obs((0.5, 0.5))).tolist()
+        proposer.episode_end({"behaviour_goal_reached_at": 5 if reached else -1})
+        return goal
+
+    # V peaks at (2.5, 0.5): chosen, missed twice, then the next best (1.5 or 3.5: V = -1,
+    # the first in boundary order is (1, 0)), which is missed twice as well, and so on
+    assert episode(False) == [2.5, 0.5]
+    assert episode(False) == [2.5, 0.5]
+    assert proposer.misses == {int(cell(np.array([2.5, 0.5]))): 2}
+    assert episode(False) == [1.5, 0.5]
+    assert proposer.stats["goal/given_up"] == 1.0
+    assert episode(True) == [1.5, 0.5]          # reached: its count is cleared
+    assert int(cell(np.array([1.5, 0.5]))) not in proposer.misses
+    assert episode(False) == [1.5, 0.5]
+    # with its count cleared (what reaching it does), the best cell is chosen again
+    proposer.misses[int(cell(np.array([2.5, 0.5])))] = 0
+    assert episode(True) == [2.5, 0.5]
+    assert proposer.misses == {int(cell(np.array([1.5, 0.5]))): 1}
+
+
+class _Fixed(GoalProposer):
+    def __init__(self, goal: np.ndarray) -> None:
+        super().__init__()
+        self.goal = goal
+
+    def choose(self, observation):
+        return self.goal.astype(observation["desired_goal"].dtype)
+
+
+def test_the_waypoint_wrapper_shows_the_route_and_rewards_the_waypoint() -> None:
+    from gsrl.sb3.wrappers import WaypointWrapper
+
+    feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
+                     TransitionGraph("continuous", max_degree=9), discrete_actions=False)
+    far = np.array([2.5, 12.5])                      # the U's far end, behind the wall
+    base = make_env("PointMaze-U-Far")
+    env = WaypointWrapper(BehaviourGoalWrapper(base, _Fixed(far), feed), feed, hops=4)
+    start = base.reset(seed=0)[0]["achieved_goal"].astype(np.float64)
+    # a recorded walk around the U: along y = 2.5, up x = 12.5, back along y = 12.5
+    route = [start] + [np.array([x + 0.5, 2.5]) for x in range(int(start[0]) + 1, 13)] \
+        + [np.array([12.5, y + 0.5]) for y in range(3, 13)] \
+        + [np.array([x + 0.5, 12.5]) for x in range(11, 1, -1)]
+    _walk(feed, [tuple(p) for p in route])
+    obs, _ = env.reset(seed=0)
+    s0 = int(feed.discretiser(obs["achieved_goal"]))
+    hops = feed.graph.bfs_hops_to(int(feed.discretiser(far)))
+    waypoint = env.route.aim
+    assert waypoint is not None and hops[s0] - hops[waypoint] == 4    # 4 hops down the U
+    np.testing.assert_allclose(obs["desired_goal"], feed.graph.representative_goal(waypoint),
+                               rtol=0, atol=1e-6)
+    obs2, reward, _, _, info = env.step(np.zeros(2, np.float32))
+    assert reward == float(base.unwrapped.compute_reward(obs2["achieved_goal"],
+                                                          obs["desired_goal"], info))
+    assert reward == -1.0 and info["is_success"] == 0.0             # judged on the far goal
+    # at the far end itself the goal is the behaviour goal (within 4 hops)
+    env.route.start(int(feed.discretiser(far)), int(feed.discretiser(far)))
+    assert env.route.aim is None

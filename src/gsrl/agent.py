@@ -46,7 +46,7 @@ from gsrl.sb3.guards import FiniteCheckWrapper
 from gsrl.sb3.her_buffer import GoalHerReplayBuffer
 from gsrl.sb3.her_update import sparse_reward_levels
 from gsrl.sb3.normalize import GoalVecNormalize
-from gsrl.sb3.wrappers import BehaviourGoalWrapper, EpisodeEndHook
+from gsrl.sb3.wrappers import BehaviourGoalWrapper, EpisodeEndHook, WaypointWrapper
 from gsrl.selector import GroupSelector
 
 
@@ -206,7 +206,9 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
                                    e.cutoff_high, e.cutoff_window)
         proposer = GSRLProposer(feed, selector, mode, g.n_groups, g.selector_steps,
                                 novelty=g.novelty, last=last, reach=reach,
-                                explored_quantile=g.explored_quantile)
+                                explored_quantile=g.explored_quantile,
+                                target_share=g.target_share, give_up=g.give_up,
+                                seed=config.seed + 6)
         buffer_class = RelatedHerReplayBuffer
         buffer_kwargs = {"feed": feed, "related_fraction": g.related_fraction,
                          "related_anchor": g.related_anchor}
@@ -240,6 +242,9 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
         env: gym.Env = BehaviourGoalWrapper(FiniteCheckWrapper(base), proposer, feed)
         if planner is not None and config.map.train_planner:
             env = PlannerWrapper(env, planner, config.map.replan_every, relabel_reward=True)
+        if config.algo == "gsrl" and config.gsrl.waypoint_hops > 0:  # beyond the paper
+            assert feed is not None
+            env = WaypointWrapper(env, feed, config.gsrl.waypoint_hops)
         if isinstance(proposer, MEGAProposer) and config.mega.go_explore > 0:
             env = GoExploreWrapper(env, config.mega.go_explore, proposer.report_reached)
             proposer.outcomes_from_wrapper = True  # success = reached at any step (mrl)

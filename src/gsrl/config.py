@@ -46,7 +46,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "paper": {"group_mode": "uncertain", "n_groups": 3, "related_fraction": 1.0,
               "certainty": "degree",
               "novelty": 0.0, "last_candidate": "always", "go_explore": 0.0,
-              "reach": "none", "explored_quantile": 1.0},
+              "reach": "none", "explored_quantile": 1.0, "target_share": 0.0, "give_up": 0,
+              "waypoint_hops": 0},
 }
 
 
@@ -125,6 +126,16 @@ class GSRLConfig:
     explored_quantile: float = 1.0
     """beyond the paper: Eq. (4) only among the chosen group's least-visited members, visits
     <= this quantile of the group's; 1 = every member (the paper)"""
+    target_share: float = 0.0
+    """beyond the paper: probability that an episode's behaviour goal is the real target g*
+    itself, once g*'s cell is a graph node (it has been reached); 0 = always Eq. (4)"""
+    give_up: int = 0
+    """beyond the paper: a goal cell missed this many episodes in a row ranks below every
+    other candidate until it is reached again; 0 = never (the paper)"""
+    waypoint_hops: int = 0
+    """beyond the paper: while the behaviour goal is more than this many graph hops ahead, the
+    policy is given the cell this many hops ahead on the graph's shortest path to it; 0 = the
+    behaviour goal itself (the paper)"""
 
 
 @dataclass
@@ -402,6 +413,9 @@ class TrainConfig:
         _check_range("gsrl.novelty", g.novelty, low=0.0)
         _check_range("gsrl.go_explore", g.go_explore, low=0.0, high=1.0)
         _check_range("gsrl.explored_quantile", g.explored_quantile, low=0.0, high=1.0)
+        _check_range("gsrl.target_share", g.target_share, low=0.0, high=1.0)
+        _check_range("gsrl.give_up", g.give_up, low=0)
+        _check_range("gsrl.waypoint_hops", g.waypoint_hops, low=0)
         _check_range("gsrl.bins", g.bins, low=2)
         _check_range("gsrl.n_groups", g.n_groups, low=1)
         _check_range("gsrl.max_degree", g.max_degree, low=-1)

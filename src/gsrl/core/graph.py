@@ -410,6 +410,28 @@ class TransitionGraph:
         """
         return {c: h for h, level in enumerate(self.bfs_levels(src, max_hops)) for c in level}
 
+    def bfs_hops_to(self, dst: int) -> dict[int, int]:
+        """Hop distances *to* ``dst`` along out-edges (BFS over in-edges from ``dst``).
+
+        :returns: ``{node: hops to dst}`` for every node with a path to ``dst`` (``dst`` at 0).
+        :raises KeyError: if ``dst`` is not a node.
+        """
+        dst = int(dst)
+        into = self._in
+        if dst not in into:
+            raise KeyError(dst)
+        hops = {dst: 0}
+        frontier = {dst}
+        h = 0
+        while frontier:
+            h += 1
+            nxt = set().union(*[into[c] for c in frontier])
+            nxt.difference_update(hops)
+            for c in nxt:
+                hops[c] = h
+            frontier = nxt
+        return hops
+
     def shortest_path(self, src: int, dst: int) -> list[int] | None:
         """Shortest path ``src -> dst`` along out-edges by BFS (unweighted, as the paper plans).
 

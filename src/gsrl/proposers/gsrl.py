@@ -20,7 +20,13 @@ reachable from the episode's start are scored (the most reachable one when none 
 following the agent's success on its own behaviour goals: a ``reach`` of MEGA's
 :class:`~gsrl.baselines.mega.AdaptiveCutoff` asks the critic, ``V(s_0, g) >= cutoff``
 (``gsrl.reach=value``); a :class:`~gsrl.core.curriculum.HopCutoff` asks the graph,
-``hops(s_0 -> g) <= H`` (``gsrl.reach=hops``).
+``hops(s_0 -> g) <= H`` (``gsrl.reach=hops``). With ``target_share`` > 0, once the real
+target's cell is a node of the graph (the agent has been there), that share of episodes
+pursues the real target itself instead (``gsrl.target_share``), so the policy practises the
+task it is evaluated on as soon as exploration has found it (OMEGA's idea, Pitis et al. 2020,
+on the graph). With ``give_up`` = k > 0, a cell chosen as the behaviour goal and missed k
+episodes in a row ranks below every other candidate until it is reached again
+(``gsrl.give_up``): a goal the policy cannot get to stops being proposed forever.
 
 Both happen in :meth:`GSRLProposer.choose`, called by the env wrapper at ``reset()``, after the
 graph feed has recorded every transition of the finished episode.
@@ -76,6 +82,10 @@ class GSRLProposer(GoalProposer):
         :class:`AdaptiveCutoff` on ``V(s_0, g)`` or a :class:`HopCutoff` on graph hops
     :param explored_quantile: score only the least-visited part of the chosen group, members
         with visits at most this quantile of the group's (1 = every member, the paper)
+    :param target_share: probability of pursuing the real target itself once its cell is a
+        graph node (0 = the paper: always Eq. 4)
+    :param give_up: consecutive misses after which a goal cell ranks last (0 = never)
+    :param seed: seed of the target-share draws
     """
 
     name = "gsrl"
@@ -85,8 +95,18 @@ class GSRLProposer(GoalProposer):
                  n_groups: int = 3, selector_steps: int = 4, novelty: float = 0.0,
                  last: Literal["always", "boundary"] = "always",
                  reach: AdaptiveCutoff | HopCutoff | None = None,
-                 explored_quantile: float = 1.0):
+                 explored_quantile: float = 1.0, target_share: float = 0.0,
+                 give_up: int = 0, seed: int | None = None):
         super().__init__()
+        if give_up < 0:
+            raise ValueError(f"give_up must be >= 0, got {give_up}")
+        self.give_up = int(give_up)
+        self.misses: dict[int, int] = {}  # goal cell -> consecutive episodes it was missed
+        self._goal_cell: int | None = None  # this episode's goal cell (None: the target)
+        if not 0.0 <= target_share <= 1.0:
+            raise ValueError(f"target_share must be in [0, 1], got {target_share}")
+        self.target_share = float(target_share)
+        self.rng = np.random.default_rng(seed)
         if novelty < 0:
             raise ValueError(f"novelty must be >= 0, got {novelty}")
         if last not in ("always", "boundary"):
@@ -137,9 +157,16 @@ class GSRLProposer(GoalProposer):
         return np.asarray(self.value_fn(obs, ag, goals), dtype=np.float64)
 
     def episode_end(self, info: dict[str, Any]) -> None:
+        reached = int(info.get("behaviour_goal_reached_at", -1)) >= 0
         if self.reach is not None and self._chose:
-            self.reach.record(float(int(info.get("behaviour_goal_reached_at", -1)) >= 0))
+            self.reach.record(float(reached))
         self._chose = False
+        if self.give_up and self._goal_cell is not None:
+            if reached:
+                self.misses.pop(self._goal_cell, None)
+            else:
+                self.misses[self._goal_cell] = self.misses.get(self._goal_cell, 0) + 1
+        self._goal_cell = None
 
     # ------------------------------------------------------------------ Alg. 1
     def choose(self, observation: dict[str, np.ndarray]) -> np.ndarray:
@@ -167,6 +194,11 @@ class GSRLProposer(GoalProposer):
             self.stats.update({"goal/cutoff": cutoff,
                                "goal/reachable": float(reachable.mean())})
             self._chose = True
+        if self.give_up:  # goals missed give_up times in a row rank below every other
+            given_up = np.fromiter((self.misses.get(c, 0) >= self.give_up
+                                    for c in nodes.tolist()), dtype=bool, count=nodes.size)
+            scores = np.where(given_up, scores - 1e12, scores)
+            self.stats["goal/given_up"] = float(given_up.sum())
         with_last = self.last == "always" or graph.in_boundary(s_last)
         group = groups[selected]
         if self.explored_quantile < 1.0:  # the more-visited part ranks below the rest
@@ -179,7 +211,21 @@ class GSRLProposer(GoalProposer):
         self.snapshot = EpisodeSnapshot(start, boundary, groups, features, selected, target)
         self.stats.update({"goal/group": float(selected), "goal/epsilon": self.selector.epsilon,
                            "goal/value": float(values[np.searchsorted(nodes, goal_cell)])})
+        if self.target_share > 0 and self.pursue_target(target):
+            self._chose = False  # not a curriculum goal: its outcome does not move the cutoff
+            return target.copy()
+        self._goal_cell = goal_cell
         return graph.representative_goal(goal_cell)
+
+    def pursue_target(self, target: np.ndarray) -> bool:
+        """Whether this episode pursues the real target ``g*`` itself (``target_share``): a
+        draw with that probability, made only once ``g*``'s cell is a graph node. Logged as
+        ``goal/target_pursued`` (and ``goal/target_known``)."""
+        known = int(self.feed.discretiser(target)) in self.feed.graph
+        pursue = known and bool(self.rng.random() < self.target_share)
+        self.stats.update({"goal/target_known": float(known),
+                           "goal/target_pursued": float(pursue)})
+        return pursue
 
     def learn_from_last_episode(self) -> None:
         """Def. 2 + Eq. (5): hindsight label of the previous episode's groups, selector step.

@@ -154,3 +154,69 @@ class EpisodeEndHook(gym.Wrapper):
             callback, self.callback = self.callback, None
             callback()
         return out
+
+
+class WaypointWrapper(gym.Wrapper):
+    """Beyond the paper (``gsrl.waypoint_hops``): the behaviour goal reached along the graph.
+
+    Wraps :class:`BehaviourGoalWrapper`. While the behaviour goal's cell is more than ``hops``
+    graph hops ahead, the policy sees a waypoint instead, the representative achieved goal of
+    the cell :class:`~gsrl.core.waypoints.GraphRoute` names down the graph's hop distance, and
+    the reward is recomputed for it (so a stored transition's reward matches the goal in its
+    observation, as MAP's training planner does). ``info["is_success"]`` stays that of the
+    behaviour goal, so go-explore, the reach curriculum and the logs judge the behaviour goal;
+    ``goal/waypoint_steps`` (in the episode's goal report) counts the steps spent on waypoints.
+
+    :param env: the behaviour-goal wrapper (its graph feed is stepped before this wrapper sees
+        the step)
+    :param feed: the graph feed shared with the proposer
+    :param hops: how many hops ahead along the path the waypoint is
+    """
+
+    def __init__(self, env: gym.Env, feed: GraphFeed, hops: int):
+        super().__init__(env)
+        from gsrl.core.waypoints import GraphRoute
+
+        self.feed = feed
+        self.route = GraphRoute(feed.graph, hops)
+        self._cell: int | None = None           # current waypoint cell (None: the goal)
+        self._goal: np.ndarray | None = None    # its goal vector, fixed while it is the aim
+        self._waypoint_steps = 0
+
+    def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        goal_cell = int(self.feed.discretiser(obs["desired_goal"]))
+        start = self.feed.start_cell
+        assert start is not None
+        self._cell, self._goal, self._waypoint_steps = None, None, 0
+        self.route.start(start, goal_cell)
+        self._aim(start)
+        return self._with_waypoint(obs), info
+
+    def _aim(self, cell: int) -> None:
+        waypoint = self.route.waypoint(cell)
+        if waypoint != self._cell:
+            self._cell = waypoint
+            self._goal = None if waypoint is None else self.feed.graph.representative_goal(waypoint)
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if self._goal is not None:  # the action was taken for the waypoint: its reward
+            reward = float(self.env.unwrapped.compute_reward(  # type: ignore[attr-defined]
+                obs["achieved_goal"], self._goal.astype(obs["desired_goal"].dtype), info))
+            self._waypoint_steps += 1
+        if terminated or truncated:
+            report = info.get("goal_report")
+            if isinstance(report, dict):
+                report["goal/waypoint_steps"] = float(self._waypoint_steps)
+        else:
+            assert self.feed.current_cell is not None
+            self._aim(self.feed.current_cell)
+        return self._with_waypoint(obs), float(reward), terminated, truncated, info
+
+    def _with_waypoint(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        if self._goal is None:
+            return obs
+        out = dict(obs)
+        out["desired_goal"] = self._goal.astype(obs["desired_goal"].dtype)
+        return out
