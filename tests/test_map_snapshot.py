@@ -138,3 +138,19 @@ def test_gsrl_map_draws_the_requested_episodes(tmp_path: Path) -> None:
     assert "no map snapshot for episode(s) 100" in missing.stderr
     assert "saved episodes: 10, 50" in missing.stderr
     assert len(plot_run_maps(tmp_path / "run")) == 2  # default: every snapshot
+
+
+def test_a_resumed_run_keeps_the_maps_it_took_before_its_checkpoint(tmp_path: Path) -> None:
+    from gsrl.sb3.map_callback import MapSnapshotCallback, map_path
+
+    for episode in (10, 50, 100):
+        map_path(tmp_path, episode).parent.mkdir(exist_ok=True)
+        map_path(tmp_path, episode).write_bytes(b"snapshot")
+    callback = MapSnapshotCallback(None, None, tmp_path, (10, 50, 100), "PointMaze-U")
+    callback.episodes = 60             # restored from a checkpoint taken after episode 60
+    callback._on_training_start()
+    assert sorted(p.name for p in (tmp_path / "maps").iterdir()) == [
+        "episode_00010.npz", "episode_00050.npz"]
+    callback.episodes = 0              # a fresh run over the same directory
+    callback._on_training_start()
+    assert list((tmp_path / "maps").iterdir()) == []

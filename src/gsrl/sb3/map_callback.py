@@ -142,8 +142,16 @@ class MapSnapshotCallback(BaseCallback):
         self.saved: list[Path] = []
 
     def _on_training_start(self) -> None:
+        # a fresh run (0 episodes) drops every stale snapshot of an overwritten run; a resumed
+        # one (its episode count restored from the checkpoint) keeps those it had taken and
+        # drops only the ones taken after that checkpoint, which it will take again
         for old in (self.run_dir / "maps").glob("episode_*.npz"):
-            old.unlink()  # a fresh run: no stale snapshots from an overwritten one
+            try:
+                taken_at = int(old.stem.split("_")[1])
+            except (IndexError, ValueError):
+                continue
+            if taken_at > self.episodes:
+                old.unlink()
 
     def _on_step(self) -> bool:
         if self.feed is None:
