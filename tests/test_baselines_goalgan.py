@@ -222,3 +222,74 @@ def test_checkpoint_mid_round_continues_like_the_uninterrupted_run() -> None:
     again = _play(resumed, 12)
     assert all(np.array_equal(a, b) for a, b in zip(after, again, strict=True))
     assert resumed.rounds == full.rounds and len(resumed.collection) == len(full.collection)
+
+
+def test_input_noise_narrows_linearly_to_one() -> None:
+    proposer = GoalGANProposer([0, 0], [1, 1], _Gan(), wide_noise=3.0, wide_rounds=4)
+    scales = []
+    for r in range(6):
+        proposer.rounds = r
+        scales.append(proposer.input_noise_scale())
+    assert scales == pytest.approx([3.0, 2.5, 2.0, 1.5, 1.0, 1.0])
+    assert GoalGANProposer([0, 0], [1, 1], _Gan()).input_noise_scale() == 1.0   # theirs
+
+
+def test_wider_input_noise_spreads_the_generated_goals() -> None:
+    gan = LSGAN(2, generator_layers=(16, 16), discriminator_layers=(16,), seed=0)
+    narrow, wide = gan.sample(2000, 1.0), gan.sample(2000, 3.0)
+    assert wide.std(axis=0).mean() > 1.5 * narrow.std(axis=0).mean()
+    assert np.all(np.abs(wide) <= 1.0)   # still inside the generator's tanh range
+
+
+def test_the_gan_trains_on_the_last_label_rounds_rounds() -> None:
+    gan = _Gan()
+    proposer = GoalGANProposer([0, 0], [10, 10], gan, new_goals=2, old_goals=0, attempts=1,
+                               r_min=0.0, r_max=1.0, label_rounds=2, goal_noise=0.0, seed=0)
+    ags = np.array([[1.0, 1.0]])
+    proposer.set_state_source(array_source(ags, ags))
+    rounds = []
+    for _ in range(3):   # three rounds of 2 goals x 1 attempt; [0, 1] makes every goal GOID
+        for _ in range(2):
+            proposer.propose(_obs())
+            proposer.episode_end({"is_success": 1.0})
+        rounds.append(proposer.goals.copy())
+    proposer.propose(_obs())   # ends round 3
+    sizes = [len(goals) for goals, _labels in gan.calls[1:]]
+    assert sizes == [2, 4, 4]   # round 1 alone, then rounds 1-2, then rounds 2-3
+    assert np.allclose(proposer.from_unit(gan.calls[3][0]), np.concatenate(rounds[1:]))
+    assert proposer.stats["goal/gan_goals"] == 4
+
+
+def test_uniform_pretraining_needs_no_stored_states() -> None:
+    gan = _Gan()
+    proposer = GoalGANProposer([0, 0], [10, 10], gan, pretrain="uniform", pretrain_samples=300,
+                               pretrain_iters=(2, 3, 4), seed=0)
+    goal = proposer.propose(_obs())   # no state source at all
+    assert proposer.pretrained and not np.allclose(goal, [9.0, 9.0])
+    unit, labels = gan.calls[0]
+    assert unit.shape == (300, 2) and labels.tolist() == [1.0] * 300 and gan.iters[0] == (2, 3, 4)
+    assert np.all(np.abs(unit) <= 1.0) and unit.min() < -0.9 and unit.max() > 0.9
+    with pytest.raises(ValueError, match="pretrain='random'"):
+        GoalGANProposer([0, 0], [1, 1], _Gan(), pretrain="random")
+
+
+def test_an_update_without_goid_goals_is_skipped_unless_asked_for() -> None:
+    def run(train_without_goid: bool) -> tuple[_Gan, GoalGANProposer]:
+        gan = _Gan()
+        proposer = GoalGANProposer([0, 0], [10, 10], gan, new_goals=2, old_goals=0,
+                                   attempts=2, label_rounds=1, seed=0,
+                                   train_without_goid=train_without_goid)
+        ags = np.array([[1.0, 1.0]])
+        proposer.set_state_source(array_source(ags, ags))
+        for _ in range(4):   # 2 goals x 2 attempts, every one reached: both too easy
+            proposer.propose(_obs())
+            proposer.episode_end({"is_success": 1.0})
+        proposer.propose(_obs())
+        return gan, proposer
+
+    gan, proposer = run(train_without_goid=False)
+    assert len(gan.calls) == 1   # the pretraining only
+    assert proposer.stats["goal/gan_skipped"] == 1.0 and proposer.stats["goal/easy_labels"] == 2
+    gan, proposer = run(train_without_goid=True)   # theirs: the GAN trains on 2 negatives
+    assert len(gan.calls) == 2 and gan.calls[1][1].tolist() == [0, 0]
+    assert proposer.stats["goal/gan_skipped"] == 0.0

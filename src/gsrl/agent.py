@@ -317,9 +317,11 @@ def _goalgan_proposer(config: TrainConfig, env: gym.Env, goal_low: Sequence[floa
     return GoalGANProposer(low, high, gan, gg.new_goals, gg.old_goals, gg.attempts, gg.r_min,
                            gg.r_max, gg.goal_noise, gg.collection_eps,
                            (gg.outer_iters, gg.discriminator_iters, gg.generator_iters),
-                           gg.pretrain_samples,
+                           gg.pretrain_samples, pretrain=gg.pretrain,
                            pretrain_after=min(gg.pretrain_samples, config.learning_starts),
                            pretrain_iters=(gg.pretrain_outer_iters, gg.discriminator_iters,
                                            gg.generator_iters),
-                           label_reached=gg.label_reached,
+                           label_reached=gg.label_reached, label_rounds=gg.label_rounds,
+                           wide_noise=gg.wide_noise, wide_rounds=gg.wide_rounds,
+                           train_without_goid=gg.train_without_goid,
                            round_goals=exact_cells, seed=config.seed + 5)

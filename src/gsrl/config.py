@@ -163,13 +163,13 @@ class GoalGANConfig:
     """R_min: lower success bound of goals of intermediate difficulty (GOID)"""
     r_max: float = 0.9
     """R_max: upper success bound of GOID goals"""
-    new_goals: int = 8
+    new_goals: int = 4
     """generated goals per round (theirs: 200 new : 100 old per TRPO iteration)"""
-    old_goals: int = 4
+    old_goals: int = 2
     """goals replayed from past GOID goals per round"""
     attempts: int = 2
     """training episodes per goal per round: its success-rate estimate (2: GOID = 1 of 2)"""
-    goal_noise: float = 1.5
+    goal_noise: float = 2.0
     """std of Gaussian noise added to generated goals, goal units (theirs: 0.5 with a success
     radius of 0.3, i.e. ~1.7 radii; ours is 1.0)"""
     collection_eps: float = 0.3
@@ -192,11 +192,24 @@ class GoalGANConfig:
     """generator steps per outer iteration (theirs: 5)"""
     pretrain_samples: int = 1000
     """warm-up achieved goals the GAN is first trained on, all labelled good (smart_init)"""
-    pretrain_outer_iters: int = 5
+    pretrain: str = "uniform"
+    """what the GAN is first trained on: uniform (goals uniform over the goal bounds: their
+    pretrain_uniform) or warmup (achieved goals of the warm-up: their smart_init)"""
+    pretrain_outer_iters: int = 20
     """GAN outer iterations of that pretraining (theirs: as many as a round's)"""
     label_reached: str = "any"
     """which episodes reached a goal for its label: any (at some step: their goal_reached,
     episodes ending on the goal) or last (at the last step, gsrl's success elsewhere)"""
+    label_rounds: int = 3
+    """the GAN trains on the labelled goals of this many most recent rounds (theirs: 1)"""
+    wide_noise: float = 1.0
+    """std of the generator's input noise in the first round; falls linearly to 1 (theirs)
+    over wide_rounds rounds"""
+    wide_rounds: int = 4
+    """rounds over which the generator's input noise falls to 1"""
+    train_without_goid: bool = False
+    """train the GAN on labels without a single GOID goal (theirs: true); false skips the
+    update, keeping the generator as it was"""
 
 
 @dataclass
@@ -442,12 +455,15 @@ class TrainConfig:
         if gg.r_min > gg.r_max:
             raise ConfigError(f"goalgan.r_min={gg.r_min} must be <= goalgan.r_max={gg.r_max}")
         for name in ("new_goals", "attempts", "noise_size", "batch_size", "outer_iters",
-                     "pretrain_samples", "pretrain_outer_iters"):
+                     "pretrain_samples", "pretrain_outer_iters", "label_rounds",
+                     "wide_rounds"):
             _check_range(f"goalgan.{name}", getattr(gg, name), low=1)
         for name in ("old_goals", "discriminator_iters", "generator_iters"):
             _check_range(f"goalgan.{name}", getattr(gg, name), low=0)
         _check_choice("goalgan.label_reached", gg.label_reached, ("any", "last"))
+        _check_choice("goalgan.pretrain", gg.pretrain, ("uniform", "warmup"))
         _check_range("goalgan.goal_noise", gg.goal_noise, low=0.0)
+        _check_range("goalgan.wide_noise", gg.wide_noise, low=0.0)
         _check_range("goalgan.collection_eps", gg.collection_eps, low=0.0)
         _check_range("goalgan.lr", gg.lr, low=0.0, low_open=True)
         for name in ("generator_layers", "discriminator_layers"):

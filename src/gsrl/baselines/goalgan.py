@@ -132,10 +132,14 @@ class LSGAN:
     def _noise(self, n: int) -> th.Tensor:
         return th.randn(n, self.noise_size, generator=self.gen_torch)
 
-    def sample(self, n: int) -> np.ndarray:
-        """``n`` generated goals in ``[-1, 1]^d``."""
+    def sample(self, n: int, noise_scale: float = 1.0) -> np.ndarray:
+        """``n`` generated goals in ``[-1, 1]^d``.
+
+        :param noise_scale: std of the generator's input ``z`` (1: the distribution it was
+            trained on; larger: the generator extrapolated, wider goals)
+        """
         with th.no_grad():
-            return self.generator(self._noise(n)).numpy().astype(np.float64)
+            return self.generator(noise_scale * self._noise(n)).numpy().astype(np.float64)
 
     def train(self, goals: np.ndarray, labels: np.ndarray, outer_iters: int = 5,
               discriminator_iters: int = 200, generator_iters: int = 5) -> tuple[float, float]:
@@ -224,7 +228,10 @@ class GoalGANProposer(GoalProposer):
     :param goal_noise: std of the Gaussian noise added to generated goals, in goal units (0.5)
     :param collection_eps: minimum distance between replayed goals (their ``coll_eps``)
     :param gan_iters: ``(outer, discriminator, generator)`` iterations per round (5, 200, 5)
-    :param pretrain_samples: warm-up achieved goals the GAN is pretrained on
+    :param pretrain_samples: goals the GAN is pretrained on, all labelled good
+    :param pretrain: what they are: ``"warmup"``, achieved goals of the warm-up (their
+        ``smart_init``) or ``"uniform"``, uniform over the goal bounds (their
+        ``pretrain_uniform``, the first rounds' goals then spread over the whole goal space)
     :param pretrain_after: stored states needed before pretraining (the warm-up's length, so the
         GAN is pretrained on all of it, not on its first episode)
     :param pretrain_iters: ``(outer, discriminator, generator)`` iterations of the pretraining
@@ -232,6 +239,13 @@ class GoalGANProposer(GoalProposer):
     :param label_reached: which episodes count as reaching the goal for its label: ``"any"``
         (reached at some step: their ``goal_reached``, episodes ending on the goal) or
         ``"last"`` (at the last step, gsrl's success everywhere else)
+    :param label_rounds: the GAN trains on the labelled goals of this many most recent rounds
+        (1: the round's own, as theirs)
+    :param wide_noise: std of the generator's input noise in the first round after pretraining;
+        it falls linearly to 1 (theirs) over ``wide_rounds`` rounds (1: theirs throughout)
+    :param wide_rounds: rounds over which the input noise narrows to 1
+    :param train_without_goid: train the GAN on labels without a single GOID goal (theirs);
+        ``False`` skips that update and keeps the generator as it is
     :param round_goals: snap goals to integer cells (grid envs)
     :param seed: seed of the proposer's generator
     """
@@ -243,9 +257,10 @@ class GoalGANProposer(GoalProposer):
                  new_goals: int = 8, old_goals: int = 4, attempts: int = 2,
                  r_min: float = 0.1, r_max: float = 0.9, goal_noise: float = 0.5,
                  collection_eps: float = 0.3, gan_iters: tuple[int, int, int] = (5, 200, 5),
-                 pretrain_samples: int = 1000, pretrain_after: int = 1,
+                 pretrain_samples: int = 1000, pretrain: str = "warmup", pretrain_after: int = 1,
                  pretrain_iters: tuple[int, int, int] | None = None, label_reached: str = "any",
-                 round_goals: bool = False, seed: int = 0):
+                 label_rounds: int = 1, wide_noise: float = 1.0, wide_rounds: int = 1,
+                 train_without_goid: bool = True, round_goals: bool = False, seed: int = 0):
         super().__init__()
         self.low = np.asarray(low, dtype=np.float64)
         self.high = np.asarray(high, dtype=np.float64)
@@ -257,11 +272,19 @@ class GoalGANProposer(GoalProposer):
         self.collection = GoalCollection(collection_eps)
         self.gan_iters = gan_iters
         self.pretrain_samples = int(pretrain_samples)
+        if pretrain not in ("warmup", "uniform"):
+            raise ValueError(f"pretrain={pretrain!r}: choose 'warmup' or 'uniform'")
+        self.pretrain = pretrain
         self.pretrain_after = max(1, int(pretrain_after))
         self.pretrain_iters = gan_iters if pretrain_iters is None else pretrain_iters
         if label_reached not in ("any", "last"):
             raise ValueError(f"label_reached={label_reached!r}: choose 'any' or 'last'")
         self.label_reached = label_reached
+        self.label_rounds = max(1, int(label_rounds))
+        self.wide_noise, self.wide_rounds = float(wide_noise), max(1, int(wide_rounds))
+        self.train_without_goid = bool(train_without_goid)
+        # the last ``label_rounds`` rounds' labelled goals (GAN units) and labels
+        self.labelled: list[tuple[np.ndarray, np.ndarray]] = []
         self.round_goals = bool(round_goals)
         self.rng = np.random.default_rng(seed)
         self.source: StateSource | None = None
@@ -293,6 +316,11 @@ class GoalGANProposer(GoalProposer):
 
     # ------------------------------------------------------------------ rounds
     def _pretrain(self) -> bool:
+        if self.pretrain == "uniform":   # no stored states needed
+            unit = self.rng.uniform(-1.0, 1.0, size=(self.pretrain_samples, len(self.low)))
+            self.gan.train(unit, np.ones(len(unit)), *self.pretrain_iters)
+            self.pretrained = True
+            return True
         if self.source is None:
             return False
         _obs, ags = self.source()
@@ -310,11 +338,17 @@ class GoalGANProposer(GoalProposer):
             return
         rates = self.successes.mean(axis=1)
         labels = goid_labels(rates, self.r_min, self.r_max)
-        loss_d, loss_g = self.gan.train(self.to_unit(self.goals), labels, *self.gan_iters)
+        self.labelled = [*self.labelled, (self.to_unit(self.goals), labels)][-self.label_rounds:]
+        goals_unit = np.concatenate([g for g, _ in self.labelled])
+        labels_all = np.concatenate([y for _, y in self.labelled])
+        skip = not self.train_without_goid and not labels_all.any()
+        loss_d, loss_g = (float("nan"), float("nan")) if skip else \
+            self.gan.train(goals_unit, labels_all, *self.gan_iters)
         self.collection.add(self.goals[labels == 1])
         self.rounds += 1
         self.stats.update(round_stats(rates, self.r_min, self.r_max))
-        self.stats.update({"goal/gan_goals": float(len(labels)),
+        self.stats.update({"goal/gan_goals": float(len(labels_all)),
+                           "goal/gan_skipped": float(skip),
                            "goal/gan_loss_d": loss_d, "goal/gan_loss_g": loss_g,
                            "goal/replay_goals": float(len(self.collection)),
                            "goal/rounds": float(self.rounds)})
@@ -323,7 +357,8 @@ class GoalGANProposer(GoalProposer):
         n_old = self.old_goals if len(self.collection) else 0
         n_new = self.new_goals + self.old_goals - n_old
         noise = self.rng.normal(0.0, self.goal_noise, size=(n_new, len(self.low)))
-        new = self.from_unit(self.gan.sample(n_new)) + noise
+        scale = self.input_noise_scale()
+        new = self.from_unit(self.gan.sample(n_new, scale)) + noise
         parts = [new]
         if n_old:
             parts.append(self.collection.sample(n_old, self.rng))
@@ -333,6 +368,16 @@ class GoalGANProposer(GoalProposer):
         self.episode = 0
         # how far apart the round's goals are (a collapsed generator shows as ~goal_noise)
         self.stats["goal/round_spread"] = float(self.goals.std(axis=0).mean())
+        self.stats["goal/input_noise"] = scale
+
+    def input_noise_scale(self) -> float:
+        """Std of the generator's input noise for the next round: ``wide_noise`` in the first
+        round after pretraining, falling linearly to 1 at round ``wide_rounds``, then 1.
+
+        E.g. ``wide_noise=3, wide_rounds=4``: rounds 0, 1, 2, 3, 4 use 3, 2.5, 2, 1.5, 1.
+        """
+        frac = min(self.rounds / self.wide_rounds, 1.0)
+        return float(self.wide_noise + (1.0 - self.wide_noise) * frac)
 
     def choose(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         self.stats = {}
