@@ -107,3 +107,29 @@ def test_go_explore_is_wired_for_gsrl_only_when_asked(tmp_path: Path) -> None:
             assert hook() == 0.75
             explorers[0].count = 5
             assert hook() == 1.0
+
+
+def test_waypoints_train_and_evaluate_on_the_graph(tmp_path: Path) -> None:
+    """gsrl.waypoint_hops wraps the training env; gsrl.eval_waypoints plans at evaluation too,
+    in training and in `gsrl eval` (from the graph in the final checkpoint)."""
+    from gsrl.sb3.wrappers import WaypointWrapper
+
+    config = build_config(None, [*TINY, "env=PointMaze-U-Far", "algo=gsrl",
+                                 "gsrl.waypoint_hops=3", "gsrl.eval_waypoints=true"])
+    result = train(config, tmp_path / "run", echo=False)
+    rows = _rows(result.run_dir)
+    assert _last(rows, "goal/waypoint_steps") > 0          # the far goal: waypoints shown
+    env = result.model.get_env().envs[0]
+    chain = []
+    while hasattr(env, "env"):
+        chain.append(env)
+        env = env.env
+    assert [w.relabel_reward for w in chain if isinstance(w, WaypointWrapper)] == [True]
+    from gsrl.evaluate import load_run
+
+    loaded = load_run(result.run_dir)
+    wrapped = loaded.eval_env.envs[0].env
+    assert isinstance(wrapped, WaypointWrapper) and not wrapped.relabel_reward
+    assert wrapped.feed.graph.n_nodes == _last(rows, "graph/nodes")
+    with pytest.raises(Exception, match="waypoint_hops"):
+        build_config(None, ["gsrl.eval_waypoints=true"])

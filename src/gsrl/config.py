@@ -47,7 +47,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
               "certainty": "degree",
               "novelty": 0.0, "last_candidate": "always", "go_explore": 0.0,
               "reach": "none", "explored_quantile": 1.0, "target_share": 0.0, "give_up": 0,
-              "waypoint_hops": 0},
+              "waypoint_hops": 0, "eval_waypoints": False},
 }
 
 
@@ -136,6 +136,9 @@ class GSRLConfig:
     """beyond the paper: while the behaviour goal is more than this many graph hops ahead, the
     policy is given the cell this many hops ahead on the graph's shortest path to it; 0 = the
     behaviour goal itself (the paper)"""
+    eval_waypoints: bool = False
+    """beyond the paper: evaluation plans on the graph too (test-time waypoints towards the
+    real target, as MAP plans at test time; needs waypoint_hops > 0); false = the policy alone"""
 
 
 @dataclass
@@ -429,6 +432,9 @@ class TrainConfig:
         _check_range("gsrl.target_share", g.target_share, low=0.0, high=1.0)
         _check_range("gsrl.give_up", g.give_up, low=0)
         _check_range("gsrl.waypoint_hops", g.waypoint_hops, low=0)
+        if g.eval_waypoints and g.waypoint_hops < 1:
+            raise ConfigError("gsrl.eval_waypoints=true needs gsrl.waypoint_hops >= 1 (the "
+                              "waypoints' spacing), got 0")
         _check_range("gsrl.bins", g.bins, low=2)
         _check_range("gsrl.n_groups", g.n_groups, low=1)
         _check_range("gsrl.max_degree", g.max_degree, low=-1)

@@ -143,6 +143,18 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
         planner = planner_from_config(config, value_function(model, levels), source,
                                       max_step=get_preset(config.env).max_step)
         agent = Agent(model, EnvGoalProposer(), None, env, map_eval_wrapper(config, planner))
+    if config.algo == "gsrl" and config.gsrl.eval_waypoints:
+        from gsrl.agent import graph_eval_wrapper
+        from gsrl.video import run_graph_feed
+
+        feed = run_graph_feed(run_dir)
+        if feed is None:
+            raise ConfigError(f"{str(run_dir)!r} plans on its graph at evaluation "
+                              "(gsrl.eval_waypoints) but keeps no checkpoint with the graph; "
+                              "set gsrl.eval_waypoints: false in its config.yaml to evaluate "
+                              "the policy alone")
+        agent = Agent(model, EnvGoalProposer(), feed, env,
+                      graph_eval_wrapper(feed, config.gsrl.waypoint_hops))
     eval_env = make_eval_env(config, agent, env_kwargs=env_kwargs, wrap=wrap)
     if stats is not None:
         norm = find_normaliser(eval_env)

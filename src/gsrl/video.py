@@ -332,6 +332,24 @@ def graph_snapshot(run_dir: str | Path, env_id: str) -> tuple[dict[str, np.ndarr
                       "other algorithms with graph_stats: true)")
 
 
+def run_graph_feed(run_dir: str | Path) -> Any:
+    """The run's final :class:`~gsrl.proposers.graph_feed.GraphFeed`, from its newest
+    checkpoint (written when a run ends); ``None`` when it has none."""
+    from gsrl.sb3.checkpoint import CheckpointError, find_checkpoint, list_checkpoints
+
+    run = Path(run_dir)
+    if not list_checkpoints(run):
+        return None
+    try:
+        ckpt = find_checkpoint(run)
+    except CheckpointError:
+        return None
+    try:
+        return _restore_feed(ckpt.state["episode"], ckpt.arrays)
+    finally:
+        ckpt.close()
+
+
 def _restore_feed(tree: Any, arrays: Any) -> Any:
     """Rebuild the :class:`~gsrl.proposers.graph_feed.GraphFeed` of a checkpoint's
     between-episodes tree (``state["episode"]``); ``None`` when the run has none. The feed

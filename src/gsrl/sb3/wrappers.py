@@ -167,14 +167,19 @@ class WaypointWrapper(gym.Wrapper):
     behaviour goal, so go-explore, the reach curriculum and the logs judge the behaviour goal;
     ``goal/waypoint_steps`` (in the episode's goal report) counts the steps spent on waypoints.
 
-    :param env: the behaviour-goal wrapper (its graph feed is stepped before this wrapper sees
-        the step)
-    :param feed: the graph feed shared with the proposer
+    With ``relabel_reward=False`` (``gsrl.eval_waypoints``: test-time planning on the graph,
+    as MAP plans at test time) it wraps an evaluation env: the policy sees the waypoints
+    towards the real target, while reward and success stay the env's own.
+
+    :param env: the behaviour-goal wrapper (training) or an evaluation env
+    :param feed: the graph feed shared with the proposer (only read here)
     :param hops: how many hops ahead along the path the waypoint is
+    :param relabel_reward: recompute the reward for the waypoint (training)
     """
 
-    def __init__(self, env: gym.Env, feed: GraphFeed, hops: int):
+    def __init__(self, env: gym.Env, feed: GraphFeed, hops: int, relabel_reward: bool = True):
         super().__init__(env)
+        self.relabel_reward = relabel_reward
         from gsrl.core.waypoints import GraphRoute
 
         self.feed = feed
@@ -186,8 +191,7 @@ class WaypointWrapper(gym.Wrapper):
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         goal_cell = int(self.feed.discretiser(obs["desired_goal"]))
-        start = self.feed.start_cell
-        assert start is not None
+        start = int(self.feed.discretiser(obs["achieved_goal"]))
         self._cell, self._goal, self._waypoint_steps = None, None, 0
         self.route.start(start, goal_cell)
         self._aim(start)
@@ -201,17 +205,16 @@ class WaypointWrapper(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        if self._goal is not None:  # the action was taken for the waypoint: its reward
+        if self._goal is not None and self.relabel_reward:  # taken for the waypoint
             reward = float(self.env.unwrapped.compute_reward(  # type: ignore[attr-defined]
                 obs["achieved_goal"], self._goal.astype(obs["desired_goal"].dtype), info))
-            self._waypoint_steps += 1
+        self._waypoint_steps += int(self._goal is not None)
         if terminated or truncated:
             report = info.get("goal_report")
             if isinstance(report, dict):
                 report["goal/waypoint_steps"] = float(self._waypoint_steps)
         else:
-            assert self.feed.current_cell is not None
-            self._aim(self.feed.current_cell)
+            self._aim(int(self.feed.discretiser(obs["achieved_goal"])))
         return self._with_waypoint(obs), float(reward), terminated, truncated, info
 
     def _with_waypoint(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
