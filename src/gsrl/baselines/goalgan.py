@@ -13,14 +13,19 @@ iteration):
    (:class:`LSGAN`, ``a, b, c = -1, 1, 0``; 5 outer iterations of 200 discriminator and 5
    generator steps), and GOID goals join the replay collection (:class:`GoalCollection`).
 
-Before the first round the GAN is pretrained on achieved goals of the warm-up (their
-``smart_init``: states reached by the initial random behaviour, all labelled good).
+Before the first round the GAN is pretrained on goals all labelled good: uniform over the goal
+bounds (their ``pretrain_uniform``) or achieved goals of the whole warm-up (their
+``smart_init``).
 
-**Off-policy adaptation** (listed in ``docs/implementation_details.md``): the original trains
-TRPO for several iterations per round on thousands of episodes and labels goals with extra
-evaluation rollouts. Here the success rates come from the agent's own DDPG/DQN training
+**Off-policy adaptation** (listed with reasons in ``docs/implementation_details.md``): the
+original trains TRPO for several iterations per round on thousands of episodes and labels
+goals from those paths. Here the success rates come from the agent's own DDPG/DQN training
 episodes: a round is ``new_goals + old_goals`` goals, each played ``attempts`` times in turn,
-success judged at the last step like every other gsrl success.
+an attempt a success when the goal was reached at some step (their ``goal_reached``) or at
+the last step (``label_reached="last"``); the GAN learns from the last ``label_rounds``
+rounds' labels and skips an update without a single GOID goal (``train_without_goid``).
+Each round's labels per class, goal spread and success are logged under ``goal/``
+(:func:`round_stats`).
 """
 
 from __future__ import annotations
