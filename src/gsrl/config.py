@@ -42,6 +42,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "DISCRETE30": {"bins": 30},
     "ALL": {"related_fraction": 0.0},
     "RELATED": {"related_fraction": 1.0},
+    # beyond the paper, under measurement (issue 11): the default plus the route to the goal
+    "waypoints": {"target_share": 0.5, "give_up": 3, "waypoint_hops": 8},
     # the paper's algorithm (Sec. 3 as DESIGN.md reads it): every beyond-the-paper key off
     "paper": {"group_mode": "uncertain", "n_groups": 3, "related_fraction": 1.0,
               "certainty": "degree",
