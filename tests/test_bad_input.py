@@ -75,6 +75,9 @@ RANGES: dict[str, tuple[float | None, bool, float | None, bool]] = {
     "goalgan.discriminator_iters": (0, False, None, False),
     "goalgan.generator_iters": (0, False, None, False),
     "goalgan.pretrain_samples": (1, False, None, False),
+    "goalgan.pretrain_outer_iters": (1, False, None, False),
+    "goalgan.label_rounds": (1, False, None, False), "goalgan.wide_rounds": (1, False, None, False),
+    "goalgan.wide_noise": (0, False, None, False),
     "map.n_landmarks": (1, False, None, False), "map.initial_samples": (1, False, None, False),
     "map.edge_cutoff": (0, True, None, False), "map.far_threshold": (0, False, None, False),
     "map.heat": (0, False, None, False), "map.replan_every": (1, False, None, False),
@@ -100,10 +103,11 @@ CHOICES = {
     "gsrl.certainty": ("degree", "good_turing"), "gsrl.last_candidate": ("always", "boundary"),
     "gsrl.reach": ("none", "value", "hops"),
     "cher.proximity": ("desired", "achieved"),
+    "goalgan.label_reached": ("any", "last"), "goalgan.pretrain": ("uniform", "warmup"),
     "device": ("auto", "cpu", "cuda", "cuda:0", "cuda:3", "mps"),
 }
 BOOLS = {"graph_stats", "progress_bar", "map.distance_floor", "map.eval_planner",
-         "gsrl.eval_waypoints",
+         "gsrl.eval_waypoints", "goalgan.train_without_goid",
          "map.train_planner", "normalize", "target_clip"}
 FREE_TEXT = {"env", "maze"}  # env: checked against the env registry (check_env_id), not by
 # validate(); maze: a file or maze text, checked by gsrl.envs.custom_maze (test_custom_maze.py)
