@@ -308,16 +308,10 @@ def load_maze(maze: str | Path, name: str | None = None) -> MazeLayout:
     """
     if isinstance(maze, str) and "\n" in maze:
         return parse_maze(maze, name=name)
+    from gsrl.config import read_text_file
+
     path = Path(maze)
-    if not path.is_file():
-        raise MazeError(f"maze file {str(path)!r} does not exist")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise MazeError(f"maze file {str(path)!r} is not UTF-8 text (byte {exc.start})"
-                        ) from None
-    except OSError as exc:
-        raise MazeError(f"maze file {str(path)!r} cannot be read: {exc.strerror}") from None
+    text = read_text_file(path, "maze file", MazeError)
     return parse_maze(text, name=name or _name_from_stem(path.stem), source=str(path))
 
 
