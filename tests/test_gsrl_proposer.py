@@ -335,3 +335,32 @@ def test_the_waypoint_wrapper_shows_the_route_and_rewards_the_waypoint() -> None
     # at the far end itself the goal is the behaviour goal (within 4 hops)
     env.route.start(int(feed.discretiser(far)), int(feed.discretiser(far)))
     assert env.route.aim is None
+
+
+def test_waypoints_only_on_exploration_episodes_with_to_target_false() -> None:
+    """gsrl.waypoints_to_target=false: an episode that pursues the real target shows the
+    target itself; the same far goal that is *not* the target gets its waypoint."""
+    from gsrl.sb3.wrappers import WaypointWrapper
+
+    feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
+                     TransitionGraph("continuous", max_degree=9), discrete_actions=False)
+    base = make_env("PointMaze-U-Far")
+    target = base.reset(seed=0)[0]["desired_goal"].astype(np.float64)
+    start = base.reset(seed=0)[0]["achieved_goal"].astype(np.float64)
+    route = [start] + [np.array([x + 0.5, 2.5]) for x in range(int(start[0]) + 1, 13)] \
+        + [np.array([12.5, y + 0.5]) for y in range(3, 13)] \
+        + [np.array([x + 0.5, 12.5]) for x in range(11, 1, -1)]
+    _walk(feed, [tuple(p) for p in route])
+    assert int(feed.discretiser(target)) in feed.graph        # the target is on the map
+    pursue = WaypointWrapper(BehaviourGoalWrapper(make_env("PointMaze-U-Far"), _Fixed(target),
+                                                  feed), feed, hops=4, to_target=False)
+    obs, _ = pursue.reset(seed=0)
+    assert pursue.route.aim is None
+    np.testing.assert_allclose(obs["desired_goal"], target, rtol=0, atol=1e-6)
+    near_target = target + np.array([0.1, 0.0])               # same cell, not the target
+    explore = WaypointWrapper(BehaviourGoalWrapper(make_env("PointMaze-U-Far"),
+                                                   _Fixed(near_target), feed), feed, hops=4,
+                              to_target=False)
+    obs, _ = explore.reset(seed=0)
+    assert explore.route.aim is not None
+    assert not np.allclose(obs["desired_goal"], near_target)

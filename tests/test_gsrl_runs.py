@@ -131,5 +131,12 @@ def test_waypoints_train_and_evaluate_on_the_graph(tmp_path: Path) -> None:
     wrapped = loaded.eval_env.envs[0].env
     assert isinstance(wrapped, WaypointWrapper) and not wrapped.relabel_reward
     assert wrapped.feed.graph.n_nodes == _last(rows, "graph/nodes")
+    # the policy alone is evaluated beside the planning evaluation, in the same rows
+    evals = [r for r in rows if r.get("eval/success_rate", "") != ""]
+    assert evals and all(r["eval_policy/success_rate"] != "" for r in evals)
+    assert all(0.0 <= float(r["eval_policy/success_rate"]) <= 1.0 for r in evals)
+    assert all(r.get("eval_policy/success_rate", "") == "" for r in rows if r not in evals)
+    alone = load_run(result.run_dir, plan=False)   # gsrl eval --policy-only
+    assert not isinstance(alone.eval_env.envs[0].env, WaypointWrapper)
     with pytest.raises(Exception, match="waypoint_hops"):
         build_config(None, ["gsrl.eval_waypoints=true"])

@@ -108,6 +108,27 @@ def test_resumed_run_matches_the_uninterrupted_one(runs: Any, tmp_path: Path, al
     fb.close()
 
 
+def test_a_planning_run_resumes_exactly_with_its_policy_alone_evaluation(tmp_path: Path
+                                                                         ) -> None:
+    """gsrl.variant=route (waypoints on exploration episodes, test-time waypoints): the
+    extra policy-alone evaluation (``eval_policy/``) resumes exactly too."""
+    def config() -> TrainConfig:
+        cfg = tiny("gsrl", "PointMaze-U-Far")
+        cfg.gsrl.target_share, cfg.gsrl.waypoint_hops = 0.5, 3
+        cfg.gsrl.waypoints_to_target, cfg.gsrl.eval_waypoints = False, True
+        return cfg
+
+    full = tmp_path / "full"
+    train(config(), full, echo=False)
+    rows = logged_rows(full)
+    assert [r["eval_policy/success_rate"] != "" for r in rows] == \
+        [r["eval/success_rate"] != "" for r in rows]
+    crashed = tmp_path / "crashed"
+    crash_after_first_checkpoint(full, crashed)
+    train(config(), crashed, echo=False, resume=True)
+    assert logged_rows(crashed) == rows
+
+
 def test_resume_refuses_what_it_cannot_continue(runs: Any, tmp_path: Path) -> None:
     full = runs("her", "GridMaze-U")
     with pytest.raises(ConfigError, match="already has 1600 steps"):

@@ -244,7 +244,8 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
             env = PlannerWrapper(env, planner, config.map.replan_every, relabel_reward=True)
         if config.algo == "gsrl" and config.gsrl.waypoint_hops > 0:  # beyond the paper
             assert feed is not None
-            env = WaypointWrapper(env, feed, config.gsrl.waypoint_hops)
+            env = WaypointWrapper(env, feed, config.gsrl.waypoint_hops,
+                                  to_target=config.gsrl.waypoints_to_target)
         if isinstance(proposer, MEGAProposer) and config.mega.go_explore > 0:
             env = GoExploreWrapper(env, config.mega.go_explore, proposer.report_reached)
             proposer.outcomes_from_wrapper = True  # success = reached at any step (mrl)

@@ -155,6 +155,10 @@ def eval_(
     overlay: Annotated[str | None, typer.Option(help="'graph': draw the run's final graph and "
                                                 "boundary under the maze (point and grid "
                                                 "mazes)")] = None,
+    policy_only: Annotated[bool, typer.Option("--policy-only", help="evaluate the policy "
+                                              "alone, without the run's test-time planning "
+                                              "(map.eval_planner, gsrl.eval_waypoints)")
+                           ] = False,
 ) -> None:
     """Load a run's checkpoint and print its success rate on the evaluation goal; with --video,
     record those episodes (one frame after the reset and one after every step)."""
@@ -165,7 +169,7 @@ def eval_(
             _fail(f"{'--fps' if fps is not None else '--overlay'} needs --video FILE")
         try:
             result = evaluate_run(run_dir, episodes=10 if episodes is None else episodes,
-                                  seed=seed)
+                                  seed=seed, plan=not policy_only)
         except ConfigError as exc:
             _fail(str(exc))
             return
@@ -176,7 +180,7 @@ def eval_(
 
     try:
         clip = record_video(run_dir, video, episodes=1 if episodes is None else episodes,
-                            fps=fps, seed=seed, overlay=overlay)
+                            fps=fps, seed=seed, overlay=overlay, plan=not policy_only)
     except ConfigError as exc:
         _fail(str(exc))
         return

@@ -44,12 +44,15 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "RELATED": {"related_fraction": 1.0},
     # beyond the paper, under measurement (issue 11): the default plus the route to the goal
     "waypoints": {"target_share": 0.5, "give_up": 3, "waypoint_hops": 8},
+    # + waypoints on exploration episodes only, and test-time planning on the graph
+    "route": {"target_share": 0.5, "give_up": 3, "waypoint_hops": 8,
+              "waypoints_to_target": False, "eval_waypoints": True},
     # the paper's algorithm (Sec. 3 as DESIGN.md reads it): every beyond-the-paper key off
     "paper": {"group_mode": "uncertain", "n_groups": 3, "related_fraction": 1.0,
               "certainty": "degree",
               "novelty": 0.0, "last_candidate": "always", "go_explore": 0.0,
               "reach": "none", "explored_quantile": 1.0, "target_share": 0.0, "give_up": 0,
-              "waypoint_hops": 0, "eval_waypoints": False},
+              "waypoint_hops": 0, "waypoints_to_target": True, "eval_waypoints": False},
 }
 
 
@@ -138,6 +141,9 @@ class GSRLConfig:
     """beyond the paper: while the behaviour goal is more than this many graph hops ahead, the
     policy is given the cell this many hops ahead on the graph's shortest path to it; 0 = the
     behaviour goal itself (the paper)"""
+    waypoints_to_target: bool = True
+    """beyond the paper, with waypoint_hops > 0: also give waypoints on episodes whose behaviour
+    goal is the real target (target_share); false = those episodes act for the target itself"""
     eval_waypoints: bool = False
     """beyond the paper: evaluation plans on the graph too (test-time waypoints towards the
     real target, as MAP plans at test time; needs waypoint_hops > 0); false = the policy alone"""

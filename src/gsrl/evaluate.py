@@ -72,15 +72,16 @@ class LoadedRun:
     eval_env: VecEnv
 
 
-def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = None
-                 ) -> EvalResult:
+def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = None,
+                 plan: bool = True) -> EvalResult:
     """Load ``RUN_DIR/model.zip`` and evaluate it on the run's evaluation goal.
 
     :param run_dir: a finished run directory
     :param episodes: evaluation episodes
     :param seed: evaluation env seed (default: the run's evaluation seed)
+    :param plan: with the run's test-time planner, if it has one (see :func:`load_run`)
     """
-    run = load_run(run_dir, episodes=episodes, seed=seed)
+    run = load_run(run_dir, episodes=episodes, seed=seed, plan=plan)
     successes: list[float] = []
 
     def on_step(locals_: dict, _globals: dict) -> None:
@@ -95,7 +96,8 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
 
 def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
              env_kwargs: dict[str, Any] | None = None,
-             wrap: Callable[[gym.Env], gym.Env] | None = None) -> LoadedRun:
+             wrap: Callable[[gym.Env], gym.Env] | None = None, plan: bool = True
+             ) -> LoadedRun:
     """Load ``RUN_DIR/model.zip`` with the evaluation env :func:`evaluate_run` uses.
 
     :param run_dir: a finished run directory
@@ -103,6 +105,8 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
     :param seed: evaluation env seed (default: the run's evaluation seed)
     :param env_kwargs: extra env constructor kwargs (``render_mode="rgb_array"``, ...)
     :param wrap: an outermost env wrapper (see :func:`gsrl.train.make_eval_env`)
+    :param plan: plan at test time as the run did (MAP's ``map.eval_planner``, GSRL's
+        ``gsrl.eval_waypoints``); false = the policy alone on the real target
     :raises ConfigError: not a run directory, no model, a missing or unfitting normaliser
     """
     config = load_run_config(run_dir)
@@ -134,7 +138,7 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
                                      "replay_buffer_kwargs": {}})
     model._vec_normalize_env = find_normaliser(env)   # value queries normalise like training
     agent = None
-    if config.algo == "map" and config.map.eval_planner:
+    if plan and config.algo == "map" and config.map.eval_planner:
         source = saved_pool_source(model)
         if source is None:
             raise ConfigError(f"{str(run_dir)!r} is a MAP run without a saved landmark pool "
@@ -143,7 +147,7 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
         planner = planner_from_config(config, value_function(model, levels), source,
                                       max_step=get_preset(config.env).max_step)
         agent = Agent(model, EnvGoalProposer(), None, env, map_eval_wrapper(config, planner))
-    if config.algo == "gsrl" and config.gsrl.eval_waypoints:
+    if plan and config.algo == "gsrl" and config.gsrl.eval_waypoints:
         from gsrl.agent import graph_eval_wrapper
         from gsrl.video import run_graph_feed
 

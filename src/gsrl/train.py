@@ -34,7 +34,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 import yaml
-from stable_baselines3.common.callbacks import CallbackList, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
@@ -46,7 +46,7 @@ from gsrl.envs.presets import get_preset, make_env
 from gsrl.plotting import plot_learning_curve
 from gsrl.run_state import RunCheckpointer, restore_run, signal_name
 from gsrl.sb3.agents import resolve_backbone
-from gsrl.sb3.callbacks import EpisodeStatsCallback, EvalReporter
+from gsrl.sb3.callbacks import EpisodeStatsCallback, EvalReporter, PolicyEvalCallback
 from gsrl.sb3.checkpoint import CheckpointError, find_checkpoint, list_checkpoints
 from gsrl.sb3.guards import FiniteCheckWrapper, FiniteLossCallback, NonFiniteError
 from gsrl.sb3.log_formats import continued_logger
@@ -258,7 +258,14 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     stats_cb = EpisodeStatsCallback(agent.feed, agent.proposer)
     maps_cb = MapSnapshotCallback(agent.feed, agent.proposer, path, config.map_episodes,
                                   config.env)
-    named = {"eval": eval_cb, "reporter": reporter, "stats": stats_cb, "maps": maps_cb}
+    named: dict[str, BaseCallback] = {"eval": eval_cb, "reporter": reporter, "stats": stats_cb,
+                                      "maps": maps_cb}
+    policy_cb = None
+    if agent.eval_wrapper is not None:   # the evaluation plans: the policy alone beside it
+        policy_cb = PolicyEvalCallback(make_eval_env(config), seed=config.seed + 20_000,
+                                       n_eval_episodes=config.eval_episodes,
+                                       eval_freq=config.eval_freq, deterministic=True)
+        named["eval_policy"] = policy_cb
     checkpointer = RunCheckpointer(path, config.checkpoint_every, agent, eval_env, named,
                                    meta=run_identity(config), keep=config.checkpoint_keep,
                                    final_window=_episode_steps(env), on_save=on_checkpoint)
@@ -283,7 +290,8 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
         checkpointer.install_signal_handlers()
     try:
         model.learn(total_timesteps=config.steps - model.num_timesteps,
-                    callback=CallbackList([eval_cb, stats_cb, maps_cb, guard, checkpointer]),
+                    callback=CallbackList([*([policy_cb] if policy_cb else []), eval_cb,
+                                           stats_cb, maps_cb, guard, checkpointer]),
                     progress_bar=config.progress_bar, log_interval=4,
                     reset_num_timesteps=ckpt is None)
         if checkpointer.pending is not None:   # the last episode's state: lets --steps extend
@@ -298,6 +306,8 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
             checkpointer.restore_signal_handlers()
         env.close()
         eval_env.close()
+        if policy_cb is not None:
+            policy_cb.eval_env.close()
     seconds = checkpointer.elapsed()
     if checkpointer.signal is not None:
         last = checkpointer.written[-1] if checkpointer.written else None

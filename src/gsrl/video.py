@@ -506,8 +506,8 @@ def _maze_resolution(env_id: str) -> dict[str, Any]:
 
 def record_video(run_dir: str | Path, out: str | Path, episodes: int = 1,
                  fps: float | None = None, seed: int | None = None,
-                 overlay: str | None = None, env_kwargs: dict[str, Any] | None = None
-                 ) -> VideoResult:
+                 overlay: str | None = None, env_kwargs: dict[str, Any] | None = None,
+                 plan: bool = True) -> VideoResult:
     """Play a saved run's evaluation episodes and write them as a video (see module docstring).
 
     :param run_dir: a finished run directory
@@ -518,6 +518,7 @@ def record_video(run_dir: str | Path, out: str | Path, episodes: int = 1,
     :param overlay: ``"graph"``: draw the run's graph under the maze (point/grid mazes only)
     :param env_kwargs: extra evaluation-env kwargs, e.g. ``max_episode_steps=50`` for a short
         clip (success is then judged at that step)
+    :param plan: with the run's test-time planner, if it has one (``gsrl eval --policy-only``)
     :raises ConfigError: bad input (not a run, unknown format, missing writer, an overlay the
         env or run does not have, a MuJoCo env that cannot render offscreen)
     """
@@ -559,7 +560,7 @@ def record_video(run_dir: str | Path, out: str | Path, episodes: int = 1,
     recording = _Recording(episodes, None, write, framer)
     run = load_run(run_dir, episodes=episodes, seed=seed,
                    env_kwargs={**video_render_kwargs(config.env), **(env_kwargs or {})},
-                   wrap=lambda env: _FrameRecorder(env, recording))
+                   wrap=lambda env: _FrameRecorder(env, recording), plan=plan)
     env = run.eval_env
     inner = dummy_of(env).envs[0]
     recording.max_steps = getattr(inner.spec, "max_episode_steps", None)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
@@ -102,3 +103,52 @@ class EvalReporter(BaseCallback):
         if self.report is not None:
             self.report(int(self.num_timesteps), rate, time.perf_counter() - self._start)
         return True
+
+
+POLICY_PREFIX = "eval_policy/"
+"""Log prefix of :class:`PolicyEvalCallback`'s figures (``eval_policy/success_rate``, ...)."""
+
+
+class _RenamedLogger:
+    """The figures an :class:`EvalCallback` records, under ``eval_policy/`` instead of
+    ``eval/``, into the run's logger; its ``dump`` is left to the main evaluation."""
+
+    def __init__(self, logger: Any):
+        self._logger = logger
+
+    def record(self, key: str, value: Any, exclude: Any = None) -> None:
+        if key.startswith("eval/"):
+            key = POLICY_PREFIX + key[len("eval/"):]
+        self._logger.record(key, value, exclude)
+
+    def dump(self, step: int = 0) -> None:
+        """The main evaluation, right after this one, writes the row."""
+
+
+class PolicyEvalCallback(EvalCallback):
+    """Evaluate the policy alone, beside an evaluation that plans at test time.
+
+    A run whose evaluation env plans (MAP's ``map.eval_planner``, GSRL's
+    ``gsrl.eval_waypoints``) reports ``eval/success_rate`` *with* the planner; this callback
+    plays the same number of episodes on the plain evaluation env at the same steps and logs
+    ``eval_policy/success_rate`` (and ``mean_reward``, ``mean_ep_length``) in the same
+    ``progress.csv`` row, so the policy's own progress is never hidden by the planner. Put it
+    *before* the main :class:`EvalCallback` in the callback list.
+
+    Its env is reseeded with ``seed + n_calls`` before each evaluation, so its episodes are a
+    function of the model and the step only: it needs no random state in checkpoints and draws
+    nothing from training's random streams (acting is deterministic).
+    """
+
+    def __init__(self, eval_env: Any, seed: int, **kwargs: Any):
+        super().__init__(eval_env, log_path=None, verbose=0, **kwargs)
+        self.seed = int(seed)
+
+    @property
+    def logger(self) -> Any:
+        return _RenamedLogger(self.model.logger)
+
+    def _on_step(self) -> bool:
+        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+            self.eval_env.seed(self.seed + self.n_calls)
+        return super()._on_step()

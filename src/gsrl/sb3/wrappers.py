@@ -174,12 +174,19 @@ class WaypointWrapper(gym.Wrapper):
     :param env: the behaviour-goal wrapper (training) or an evaluation env
     :param feed: the graph feed shared with the proposer (only read here)
     :param hops: how many hops ahead along the path the waypoint is
+    With ``to_target=False`` (``gsrl.waypoints_to_target``) an episode whose behaviour goal is
+    the real target itself (``gsrl.target_share``) gets no waypoints: the policy acts for the
+    far goal, so its actor and critic are trained on far goals as well as on waypoints.
+
     :param relabel_reward: recompute the reward for the waypoint (training)
+    :param to_target: also give waypoints when the behaviour goal is the real target
     """
 
-    def __init__(self, env: gym.Env, feed: GraphFeed, hops: int, relabel_reward: bool = True):
+    def __init__(self, env: gym.Env, feed: GraphFeed, hops: int, relabel_reward: bool = True,
+                 to_target: bool = True):
         super().__init__(env)
         self.relabel_reward = relabel_reward
+        self.to_target = to_target
         from gsrl.core.waypoints import GraphRoute
 
         self.feed = feed
@@ -190,12 +197,24 @@ class WaypointWrapper(gym.Wrapper):
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
-        goal_cell = int(self.feed.discretiser(obs["desired_goal"]))
+        goal_cell: int | None = int(self.feed.discretiser(obs["desired_goal"]))
+        if not self.to_target and self._pursues_target():
+            goal_cell = None                    # act for the real target itself
         start = int(self.feed.discretiser(obs["achieved_goal"]))
         self._cell, self._goal, self._waypoint_steps = None, None, 0
         self.route.start(start, goal_cell)
         self._aim(start)
         return self._with_waypoint(obs), info
+
+    def _pursues_target(self) -> bool:
+        """Whether the wrapped behaviour-goal wrapper's goal this episode is the real target."""
+        inner = self.env
+        while not isinstance(inner, BehaviourGoalWrapper):
+            if not isinstance(inner, gym.Wrapper):
+                return False                    # an evaluation env: its goal is the target
+            inner = inner.env
+        return inner.behaviour_goal is not None and inner.target_goal is not None and \
+            bool(np.array_equal(inner.behaviour_goal, inner.target_goal))
 
     def _aim(self, cell: int) -> None:
         waypoint = self.route.waypoint(cell)
