@@ -17,6 +17,9 @@ EXTRAS ?= dev
 # existing venv instead of silently skipping the MuJoCo tests
 STAMP  := $(VENV)/.gsrl-installed-$(EXTRAS)
 ARGS   ?=
+# the suite runs on this many pytest-xdist workers, one test file per worker at a time
+# (module fixtures are built once); TEST_WORKERS=0 runs it in this process
+TEST_WORKERS ?= 2
 
 .PHONY: setup train test test-slow lint bench clean-venv
 
@@ -32,7 +35,7 @@ train: $(STAMP)
 
 # pytest exit code 5 ("no tests collected") is turned into a loud failure, never a pass.
 test: $(STAMP)
-	@$(BIN)/python -m pytest $(ARGS); rc=$$?; \
+	@$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile $(ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests - failing" >&2; exit 1; fi; \
 	exit $$rc
 

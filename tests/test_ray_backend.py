@@ -205,7 +205,7 @@ def _kill_after_first_checkpoint(proc: subprocess.Popen[str], store: Path,
     """Wait until the task has pushed its first checkpoint, then send ``sig`` to its worker
     (its pid is in the train.log it pushed with it)."""
     run = store / NAME
-    deadline = time.monotonic() + 150
+    deadline = time.monotonic() + 600   # Ray start-up and a run on a loaded machine
     while not list(run.glob("checkpoints/step_*/manifest.json")):
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline, "no checkpoint reached the storage"
@@ -217,7 +217,7 @@ def _kill_after_first_checkpoint(proc: subprocess.Popen[str], store: Path,
 
 
 def _finish(proc: subprocess.Popen[str]) -> tuple[int, str, str]:
-    out, err = proc.communicate(timeout=240)
+    out, err = proc.communicate(timeout=900)
     return proc.returncode, out, err
 
 
@@ -242,6 +242,7 @@ def test_a_task_whose_worker_is_killed_is_retried_and_resumes(reference: Path,
 
 
 @needs_ray
+@pytest.mark.slow   # 60-150 s; the retried-and-resumed path above stays in the default run
 def test_rerunning_the_sweep_resumes_a_run_whose_retries_ran_out(reference: Path,
                                                                  tmp_path: Path) -> None:
     """SIGTERM this time (a node being drained): the run checkpoints at the episode's end,

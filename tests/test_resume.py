@@ -56,7 +56,11 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> Any:
     return get
 
 
-@pytest.mark.parametrize(("algo", "env"), COMBOS)
+# two of the four combinations in the default run (DDPG-GSRL, DQN-HER): the other two are
+# covered by their resume tests, which need the same determinism (resumed == uninterrupted)
+@pytest.mark.parametrize(("algo", "env"), [
+    COMBOS[0], pytest.param(*COMBOS[1], marks=pytest.mark.slow),
+    pytest.param(*COMBOS[2], marks=pytest.mark.slow), COMBOS[3]])
 def test_same_seed_same_run_different_seed_differs(runs: Any, tmp_path: Path, algo: str,
                                                    env: str) -> None:
     first = runs(algo, env)

@@ -59,10 +59,9 @@ def train(
     130 / 143); `gsrl train --resume RUN_DIR` continues from there.
     """
     from gsrl.config import build_config
-    from gsrl.train import RunStopped, check_env_id, default_run_dir
-    from gsrl.train import train as run_training
+    from gsrl.run_dirs import check_env_id, check_run_dir, default_run_dir
 
-    try:
+    try:   # the checks that need no torch first: bad input is an error at once
         if resume is not None:
             given = {"--env": env, "--algo": algo, "--seed": seed, "--config": config,
                      "--run-dir": run_dir, "--set": set_ or None, "--maze": maze}
@@ -86,6 +85,14 @@ def train(
             target = run_dir if run_dir is not None else default_run_dir(cfg, out)
             started = (f"gsrl: training {cfg.algo} on {cfg.env} for {cfg.steps} steps "
                        f"(seed {cfg.seed}) -> {target}")
+            check_run_dir(target, overwrite=overwrite)
+    except ConfigError as exc:
+        _fail(str(exc))
+        return
+    from gsrl.train import RunStopped
+    from gsrl.train import train as run_training
+
+    try:
         # announced once the run directory, the checkpoint and the agent are known to be
         # good: bad input gives the one error line only
         result = run_training(cfg, target, overwrite=overwrite, resume=resume is not None,

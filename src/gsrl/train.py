@@ -26,7 +26,6 @@ import shutil
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +43,7 @@ from gsrl.agent import Agent, make_agent
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
 from gsrl.envs.presets import get_preset, make_env
 from gsrl.plotting import plot_learning_curve
+from gsrl.run_dirs import check_env_id, check_run_dir
 from gsrl.run_state import RunCheckpointer, restore_run, signal_name
 from gsrl.sb3.agents import resolve_backbone
 from gsrl.sb3.callbacks import EpisodeStatsCallback, EvalReporter, PolicyEvalCallback
@@ -81,27 +81,6 @@ def run_identity(config: TrainConfig) -> dict[str, Any]:
     """Manifest entries a checkpoint must match to be resumed by ``config``."""
     return {"env": config.env, "algo": config.algo, "backbone": config.backbone,
             "seed": config.seed}
-
-
-def default_run_dir(config: TrainConfig, out: str | Path = "runs") -> Path:
-    """CleanRL-style name ``{out}/{env}__{algo}__{seed}__{YYYYmmdd-HHMMSS}``."""
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    return Path(out) / f"{config.env}__{config.algo}__{config.seed}__{stamp}"
-
-
-def check_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
-    """Refuse a run directory that can't be used, writing nothing.
-
-    :raises ConfigError: it exists and is not a directory, or holds files (without
-        ``overwrite``)
-    """
-    path = Path(run_dir)
-    if path.exists() and not path.is_dir():
-        raise ConfigError(f"run directory {str(path)!r} exists and is not a directory")
-    if path.is_dir() and any(path.iterdir()) and not overwrite:
-        raise ConfigError(f"run directory {str(path)!r} already holds a run; "
-                          "use --overwrite to replace it or --resume to continue it")
-    return path
 
 
 def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
@@ -181,14 +160,6 @@ def make_eval_env(config: TrainConfig, agent: Agent | None = None,
     if config.normalize:
         return GoalVecNormalize(env, clip=config.normalize_clip, training=False)
     return env
-
-
-def check_env_id(env_id: str) -> None:
-    """:raises ConfigError: ``env_id`` has no preset (lists the known ids)"""
-    try:
-        get_preset(env_id)
-    except KeyError as exc:
-        raise ConfigError(str(exc.args[0]) if exc.args else f"unknown env {env_id!r}") from None
 
 
 def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
