@@ -206,3 +206,31 @@ def test_runs_without_evaluation_are_na_not_never(tmp_path: Path) -> None:
     assert "| PointMaze-U | `gsrl` | 2/2 (1 without evaluation) | 2k [2k–2k] 1/1 | " \
            "never [never–never] 0/1 | 0.60" in md, md
     assert "without evaluation* logged none" in md
+
+
+def test_a_planning_run_gets_a_policy_alone_row(tmp_path: Path) -> None:
+    """A run that logged ``eval_policy/success_rate`` (its evaluation plans at test time) is
+    summarised twice: by its planning evaluation and, as "ALGO (policy alone)", by the policy
+    alone; the exploration table counts its graph once."""
+    for seed, alone in ((0, [0.0, 0.0, 1.0]), (1, [0.0, 0.0, 0.0])):
+        run = fake_run(tmp_path, "E", "gsrl[route]", seed, [0.0, 1.0, 1.0])
+        rows = list(csv.reader(open(run / "progress.csv", newline="")))
+        rows[0].append("eval_policy/success_rate")
+        evals = iter(alone)
+        for row in rows[1:]:
+            row.append(str(next(evals)) if row[1] != "" else "")
+        with open(run / "progress.csv", "w", newline="") as fh:
+            csv.writer(fh).writerows(rows)
+    fake_run(tmp_path, "E", "her", 0, [0.0, 0.0, 1.0])
+    runs = collect_runs(tmp_path)
+    table = aggregate_runs(runs, algos=["gsrl[route]", "her"]).set_index("algo")
+    assert list(table.index) == ["gsrl[route]", "gsrl[route] (policy alone)", "her"]
+    assert table.loc["gsrl[route]", "steps_to_0.9_median"] == 2000.0
+    alone = table.loc["gsrl[route] (policy alone)"]
+    assert alone["steps_to_0.9_reached"] == 1 and alone["seeds"] == 2
+    assert alone["steps_to_0.9_median"] == math.inf          # seed 1 never: median of 3k, inf
+    assert alone["final_success_max"] == 1.0 and alone["final_success_min"] == 0.0
+    from gsrl.summary import exploration_table
+
+    exp = exploration_table(tmp_path, runs, episodes=(10,))   # each run's graph counted once
+    assert sorted(exp["algo"]) == ["gsrl[route]", "her"]

@@ -33,6 +33,9 @@ from mpl_toolkits.axes_grid1 import make_axes_locatable
 
 from gsrl.summary import (
     ASYMPTOTE_EVALS,
+    EVAL_KEY,
+    POLICY_EVAL_KEY,
+    POLICY_SUFFIX,
     RUNS_SUBDIR,
     collect_runs,
     read_eval_curve,
@@ -159,7 +162,8 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
         unevaluated: list[str] = []
         for algo in algos:
             runs = done[(done["env"] == env) & (done["algo"] == algo)]
-            curves = [read_eval_curve(path) for path in (
+            key = POLICY_EVAL_KEY if algo.endswith(POLICY_SUFFIX) else EVAL_KEY
+            curves = [read_eval_curve(path, key) for path in (
                 root / RUNS_SUBDIR / str(r) / "progress.csv" for r in runs["run"])
                 if path.is_file()]
             curves = [c for c in curves if len(c[0])]
@@ -221,6 +225,8 @@ def plot_exploration(sweep_dir: str | Path, out_png: str | Path | None = None) -
         ax_nodes, ax_edges = axes[r]
         drawn = False
         for algo in algos:
+            if algo.endswith(POLICY_SUFFIX):   # the same runs as their planning label
+                continue
             runs = done[(done["env"] == env) & (done["algo"] == algo)]
             logs = [read_exploration_curve(root / RUNS_SUBDIR / str(run) / "progress.csv")
                     for run in runs["run"]]

@@ -33,6 +33,10 @@ import numpy as np
 import pandas as pd
 
 EVAL_KEY = "eval/success_rate"
+POLICY_EVAL_KEY = "eval_policy/success_rate"
+"""The policy alone, logged beside a test-time planner's evaluation (MAP, gsrl.eval_waypoints)."""
+POLICY_SUFFIX = " (policy alone)"
+"""Algo label suffix of the sweep-table rows made from :data:`POLICY_EVAL_KEY`."""
 STEP_KEY = "time/total_timesteps"
 EPISODE_KEY = "rollout/episodes"
 NODES_KEY = "graph/nodes"
@@ -50,17 +54,20 @@ RUNS_SUBDIR = "runs"
 
 # ------------------------------------------------------------------------------ one run
 
-def read_eval_curve(progress_csv: str | Path) -> tuple[np.ndarray, np.ndarray]:
+def read_eval_curve(progress_csv: str | Path, key: str = EVAL_KEY
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """Evaluation rows of an SB3 ``progress.csv``: ``(env steps, success rate)``, sorted.
 
     :param progress_csv: path to the file
+    :param key: the success column (:data:`POLICY_EVAL_KEY`: the policy alone of a run that
+        plans at test time)
     :return: two float arrays of equal length (empty if no evaluation was logged)
     """
     steps: list[float] = []
     rates: list[float] = []
     with open(progress_csv, newline="") as fh:
         for row in csv.DictReader(fh):
-            rate, step = row.get(EVAL_KEY, ""), row.get(STEP_KEY, "")
+            rate, step = row.get(key, ""), row.get(STEP_KEY, "")
             if rate not in ("", None) and step not in ("", None):
                 steps.append(float(step))
                 rates.append(float(rate))
@@ -225,19 +232,42 @@ def collect_runs(sweep_dir: str | Path) -> pd.DataFrame:
                 row[key] = math.nan if value is None else float(value)
             row["asymptotic_success"] = asymptotic_success(rates)
         rows.append(row)
+        if status == "finished" and (run_dir / "progress.csv").is_file():
+            alone = _policy_alone_row(row, run_dir / "progress.csv")
+            if alone is not None:
+                rows.append(alone)
     columns = ["run", "env", "algo", "seed", "status", "error", "total_timesteps", "evaluations",
                *[f"steps_to_{t:g}" for t in THRESHOLDS], "final_success", "best_success",
                "asymptotic_success", "seconds_per_env_step", "wall_clock_seconds"]
     return pd.DataFrame(rows, columns=columns)
 
 
+def _policy_alone_row(row: dict[str, Any], progress: Path) -> dict[str, Any] | None:
+    """The same run judged by its policy-alone evaluation (``eval_policy/success_rate``), as
+    algo ``"{algo} (policy alone)"``; ``None`` when the run did not plan at test time."""
+    steps, rates = read_eval_curve(progress, POLICY_EVAL_KEY)
+    if not len(rates):
+        return None
+    out = {**row, "run": row["run"], "algo": f"{row['algo']}{POLICY_SUFFIX}",
+           "evaluations": len(rates)}
+    for thr in THRESHOLDS:
+        hit = steps_to_threshold(steps, rates, thr)
+        out[f"steps_to_{thr:g}"] = math.inf if math.isnan(hit) else hit
+    out["final_success"], out["best_success"] = float(rates[-1]), float(np.max(rates))
+    out["asymptotic_success"] = asymptotic_success(rates)
+    return out
+
+
 def _ordered_groups(runs: pd.DataFrame, envs: Sequence[str] = (), algos: Sequence[str] = ()
                     ) -> list[tuple[str, str]]:
-    """(env, algo) pairs present in ``runs``: the given orders first, then alphabetical."""
+    """(env, algo) pairs present in ``runs``: the given orders first, then alphabetical; a
+    policy-alone row right after its run's own."""
     present = {(str(e), str(a)) for e, a in zip(runs["env"], runs["algo"], strict=True)}
 
-    def rank(seq: Sequence[str], x: str) -> tuple[int, str]:
-        return (list(seq).index(x), "") if x in seq else (len(seq), x)
+    def rank(seq: Sequence[str], x: str) -> tuple[int, str, bool]:
+        alone = x.endswith(POLICY_SUFFIX)
+        base = x[:-len(POLICY_SUFFIX)] if alone else x
+        return (list(seq).index(base), "", alone) if base in seq else (len(seq), base, alone)
 
     return sorted(present, key=lambda p: (rank(envs, p[0]), rank(algos, p[1])))
 
@@ -317,6 +347,8 @@ def exploration_table(sweep_dir: str | Path, runs: pd.DataFrame,
     root = Path(sweep_dir) / RUNS_SUBDIR
     rows: list[dict[str, Any]] = []
     for env, algo in _ordered_groups(runs, envs, algos):
+        if algo.endswith(POLICY_SUFFIX):   # the same runs as the planning rows
+            continue
         group = runs[(runs["env"] == env) & (runs["algo"] == algo)
                      & (runs["status"] == "finished")]
         counts = [exploration_counts(root / str(name), episodes) for name in group["run"]]
