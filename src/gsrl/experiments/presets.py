@@ -84,7 +84,7 @@ def _robotic(name: str, what: str, env: str, budget: str) -> ReproducePreset:
 _ANT_BUDGET = "~12 min (estimated from the measured AntMaze rates)"
 _FETCH_BUDGET = "~14 min (FetchPush measured 8 ms per env step with evaluations, 2 runs at a time)"
 
-HARD_BUDGET = ("6 algos x 2 envs x 3 seeds x 50k steps = 1.8M env steps: about 1.5-2 h "
+HARD_BUDGET = ("7 algos x 2 envs x 3 seeds x 50k steps = 2.1M env steps: about 2-2.5 h "
                "(measured rates in docs/results/issue11_hard)")
 
 _GROUPS = ("NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3")
@@ -144,10 +144,10 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         budget="2 variants x 5 seeds x 30k steps = 300k env steps: 12-18 min"),
     ReproducePreset(
         name="hard", what="Hard exploration (issue 11): far-goal S and M mazes, where HER "
-                          "alone does not find the target; GSRL, the paper's GSRL, HER and "
-                          "the baselines",
+                          "alone does not find the target; GSRL, GSRL with the route along the "
+                          "graph, the paper's GSRL, HER and the baselines",
         envs=("PointMaze-S-Far", "PointMaze-M-Far"),
-        algos=("gsrl", "gsrl[paper]", "her", "mega", "map", "cher"),
+        algos=("gsrl", "gsrl[route]", "gsrl[paper]", "her", "mega", "map", "cher"),
         sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
         budget=HARD_BUDGET,
         notes=("HER reaches 0.0 at every evaluation of 100k steps on PointMaze-S-Far (seeds 0 "
