@@ -364,3 +364,29 @@ def test_waypoints_only_on_exploration_episodes_with_to_target_false() -> None:
     obs, _ = explore.reset(seed=0)
     assert explore.route.aim is not None
     assert not np.allclose(obs["desired_goal"], near_target)
+
+
+def test_a_waypoint_not_reached_within_the_patience_ends_the_route() -> None:
+    """gsrl.eval_waypoint_patience=3: an agent that stands still keeps its waypoint for 2
+    steps, and from the 3rd on sees the goal itself for the rest of the episode."""
+    from gsrl.sb3.wrappers import WaypointWrapper
+
+    feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
+                     TransitionGraph("continuous", max_degree=9), discrete_actions=False)
+    base = make_env("PointMaze-U-Far")
+    first = base.reset(seed=0)[0]
+    target, start = first["desired_goal"].copy(), first["achieved_goal"].astype(np.float64)
+    route = [start] + [np.array([x + 0.5, 2.5]) for x in range(int(start[0]) + 1, 13)] \
+        + [np.array([12.5, y + 0.5]) for y in range(3, 13)] \
+        + [np.array([x + 0.5, 12.5]) for x in range(11, 1, -1)]
+    _walk(feed, [tuple(p) for p in route])
+    env = WaypointWrapper(make_env("PointMaze-U-Far"), feed, hops=4, relabel_reward=False,
+                          patience=3)
+    obs, _ = env.reset(seed=0)
+    waypoint = obs["desired_goal"].copy()
+    assert not np.allclose(waypoint, target)
+    seen = [env.step(np.zeros(2, np.float32))[0]["desired_goal"] for _ in range(4)]
+    assert [bool(np.allclose(g, waypoint)) for g in seen] == [True, True, False, False]
+    assert all(np.allclose(g, target) for g in seen[2:])
+    env.reset(seed=0)                                   # a new episode plans again
+    assert env.route.aim is not None

@@ -289,14 +289,17 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
             eval_wrapper = map_eval_wrapper(config, planner)
     if config.algo == "gsrl" and config.gsrl.eval_waypoints:  # beyond the paper
         assert feed is not None
-        eval_wrapper = graph_eval_wrapper(feed, config.gsrl.waypoint_hops)
+        eval_wrapper = graph_eval_wrapper(feed, config.gsrl.waypoint_hops,
+                                          config.gsrl.eval_waypoint_patience)
     return Agent(model, proposer, feed, vec_env, eval_wrapper, hooks[0], base, levels)
 
 
-def graph_eval_wrapper(feed: GraphFeed, hops: int) -> Callable[[gym.Env], gym.Env]:
+def graph_eval_wrapper(feed: GraphFeed, hops: int, patience: int = 0
+                       ) -> Callable[[gym.Env], gym.Env]:
     """``gsrl.eval_waypoints``: an evaluation env whose policy sees waypoints on the run's
-    graph towards the real target (:class:`WaypointWrapper` without reward relabelling)."""
-    return lambda env: WaypointWrapper(env, feed, hops, relabel_reward=False)
+    graph towards the real target (:class:`WaypointWrapper` without reward relabelling;
+    ``patience``: ``gsrl.eval_waypoint_patience``)."""
+    return lambda env: WaypointWrapper(env, feed, hops, relabel_reward=False, patience=patience)
 
 
 def map_eval_wrapper(config: TrainConfig, planner: LandmarkPlanner

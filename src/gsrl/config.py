@@ -144,6 +144,9 @@ class GSRLConfig:
     waypoints_to_target: bool = True
     """beyond the paper, with waypoint_hops > 0: also give waypoints on episodes whose behaviour
     goal is the real target (target_share); false = those episodes act for the target itself"""
+    eval_waypoint_patience: int = 0
+    """with eval_waypoints: a waypoint not reached in this many steps ends test-time planning
+    for the episode (the policy then acts for the target itself); 0 = no limit"""
     eval_waypoints: bool = False
     """beyond the paper: evaluation plans on the graph too (test-time waypoints towards the
     real target, as MAP plans at test time; needs waypoint_hops > 0); false = the policy alone"""
@@ -440,6 +443,7 @@ class TrainConfig:
         _check_range("gsrl.target_share", g.target_share, low=0.0, high=1.0)
         _check_range("gsrl.give_up", g.give_up, low=0)
         _check_range("gsrl.waypoint_hops", g.waypoint_hops, low=0)
+        _check_range("gsrl.eval_waypoint_patience", g.eval_waypoint_patience, low=0)
         if g.eval_waypoints and g.waypoint_hops < 1:
             raise ConfigError("gsrl.eval_waypoints=true needs gsrl.waypoint_hops >= 1 (the "
                               "waypoints' spacing), got 0")

@@ -158,7 +158,8 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
                               "set gsrl.eval_waypoints: false in its config.yaml to evaluate "
                               "the policy alone")
         agent = Agent(model, EnvGoalProposer(), feed, env,
-                      graph_eval_wrapper(feed, config.gsrl.waypoint_hops))
+                      graph_eval_wrapper(feed, config.gsrl.waypoint_hops,
+                                         config.gsrl.eval_waypoint_patience))
     eval_env = make_eval_env(config, agent, env_kwargs=env_kwargs, wrap=wrap)
     if stats is not None:
         norm = find_normaliser(eval_env)

@@ -178,15 +178,23 @@ class WaypointWrapper(gym.Wrapper):
     the real target itself (``gsrl.target_share``) gets no waypoints: the policy acts for the
     far goal, so its actor and critic are trained on far goals as well as on waypoints.
 
+    With ``patience`` > 0 a waypoint the agent has not reached after that many steps ends
+    the route for the rest of the episode: from then on the policy sees the goal itself
+    (``gsrl.eval_waypoint_patience``; test-time planning must not hold back a policy that
+    already knows the way when a waypoint is one it cannot reach).
+
     :param relabel_reward: recompute the reward for the waypoint (training)
     :param to_target: also give waypoints when the behaviour goal is the real target
+    :param patience: steps allowed per waypoint, 0 = no limit
     """
 
     def __init__(self, env: gym.Env, feed: GraphFeed, hops: int, relabel_reward: bool = True,
-                 to_target: bool = True):
+                 to_target: bool = True, patience: int = 0):
         super().__init__(env)
         self.relabel_reward = relabel_reward
         self.to_target = to_target
+        self.patience = int(patience)
+        self._on_aim = 0                        # steps since the waypoint last changed
         from gsrl.core.waypoints import GraphRoute
 
         self.feed = feed
@@ -201,7 +209,7 @@ class WaypointWrapper(gym.Wrapper):
         if not self.to_target and self._pursues_target():
             goal_cell = None                    # act for the real target itself
         start = int(self.feed.discretiser(obs["achieved_goal"]))
-        self._cell, self._goal, self._waypoint_steps = None, None, 0
+        self._cell, self._goal, self._waypoint_steps, self._on_aim = None, None, 0, 0
         self.route.start(start, goal_cell)
         self._aim(start)
         return self._with_waypoint(obs), info
@@ -218,8 +226,13 @@ class WaypointWrapper(gym.Wrapper):
 
     def _aim(self, cell: int) -> None:
         waypoint = self.route.waypoint(cell)
+        if waypoint is not None and waypoint == self._cell and self.patience > 0:
+            self._on_aim += 1
+            if self._on_aim >= self.patience:   # not reached in time: the goal itself now
+                self.route.start(cell, None)
+                waypoint = None
         if waypoint != self._cell:
-            self._cell = waypoint
+            self._cell, self._on_aim = waypoint, 0
             self._goal = None if waypoint is None else self.feed.graph.representative_goal(waypoint)
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
