@@ -151,7 +151,9 @@ def run_ray(jobs: Sequence[RunJob], workers: int | None, on_done: OnDone,
             if address is not None:
                 ray.init(address=address, log_to_driver=False)
             else:
-                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+                # "local": a new instance even if another sweep on this machine runs one
+                ray.init(address="local", num_cpus=workers, include_dashboard=False,
+                         log_to_driver=False)
         except (ConnectionError, RuntimeError, ValueError) as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ConfigError(f"ray.init(address={address!r}) failed: {first}") from None
