@@ -248,13 +248,13 @@ def _policy_alone_row(row: dict[str, Any], progress: Path) -> dict[str, Any] | N
     steps, rates = read_eval_curve(progress, POLICY_EVAL_KEY)
     if not len(rates):
         return None
-    out = {**row, "run": row["run"], "algo": f"{row['algo']}{POLICY_SUFFIX}",
-           "evaluations": len(rates)}
-    for thr in THRESHOLDS:
-        hit = steps_to_threshold(steps, rates, thr)
-        out[f"steps_to_{thr:g}"] = math.inf if math.isnan(hit) else hit
-    out["final_success"], out["best_success"] = float(rates[-1]), float(np.max(rates))
-    out["asymptotic_success"] = asymptotic_success(rates)
+    curve = curve_summary(steps, rates, THRESHOLDS)
+    out = {**row, "algo": f"{row['algo']}{POLICY_SUFFIX}", "evaluations": len(rates),
+           "final_success": curve["final_success"], "best_success": curve["best_success"],
+           "asymptotic_success": asymptotic_success(rates)}
+    for thr in THRESHOLDS:   # never reached: later than the budget, as in collect_runs
+        hit = curve[f"steps_to_{thr:g}"]
+        out[f"steps_to_{thr:g}"] = math.inf if hit is None else float(hit)
     return out
 
 

@@ -171,9 +171,6 @@ class WaypointWrapper(gym.Wrapper):
     as MAP plans at test time) it wraps an evaluation env: the policy sees the waypoints
     towards the real target, while reward and success stay the env's own.
 
-    :param env: the behaviour-goal wrapper (training) or an evaluation env
-    :param feed: the graph feed shared with the proposer (only read here)
-    :param hops: how many hops ahead along the path the waypoint is
     With ``to_target=False`` (``gsrl.waypoints_to_target``) an episode whose behaviour goal is
     the real target itself (``gsrl.target_share``) gets no waypoints: the policy acts for the
     far goal, so its actor and critic are trained on far goals as well as on waypoints.
@@ -183,6 +180,9 @@ class WaypointWrapper(gym.Wrapper):
     (``gsrl.eval_waypoint_patience``; test-time planning must not hold back a policy that
     already knows the way when a waypoint is one it cannot reach).
 
+    :param env: the behaviour-goal wrapper (training) or an evaluation env
+    :param feed: the graph feed shared with the proposer (only read here)
+    :param hops: how many hops ahead along the path the waypoint is
     :param relabel_reward: recompute the reward for the waypoint (training)
     :param to_target: also give waypoints when the behaviour goal is the real target
     :param patience: steps allowed per waypoint, 0 = no limit
@@ -221,8 +221,7 @@ class WaypointWrapper(gym.Wrapper):
             if not isinstance(inner, gym.Wrapper):
                 return False                    # an evaluation env: its goal is the target
             inner = inner.env
-        return inner.behaviour_goal is not None and inner.target_goal is not None and \
-            bool(np.array_equal(inner.behaviour_goal, inner.target_goal))
+        return inner._same_goal             # set by its reset: behaviour goal == target
 
     def _aim(self, cell: int) -> None:
         waypoint = self.route.waypoint(cell)
