@@ -4,6 +4,7 @@ parameter, and can restore the last good state."""
 
 from __future__ import annotations
 
+import tempfile
 from typing import Any
 
 import gymnasium as gym
@@ -153,12 +154,14 @@ def corrupt_after_train(agent: Agent, on_call: int, what: str) -> None:
     model.train = train  # type: ignore[method-assign]
 
 
-def test_callback_passes_a_healthy_run() -> None:
+def test_callback_passes_a_healthy_run(tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))   # where SB3's default logger writes
     agent = tiny_agent()
     guard = FiniteLossCallback()
     agent.model.learn(400, callback=guard)
     assert agent.model.num_timesteps == 400
     assert "train/critic_loss" in agent.model.logger.name_to_value  # the check saw real losses
+    assert list(tmp_path.glob("SB3-*")) == []   # the API's learn() makes no SB3-<time> directory
 
 
 def test_callback_stops_after_the_phase_that_made_a_nan_parameter() -> None:

@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3 import HerReplayBuffer
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
@@ -270,6 +271,9 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
     except MemoryError as exc:
         raise ConfigError(f"buffer_size={config.buffer_size}: cannot allocate the replay "
                           f"buffer ({exc or 'out of memory'})") from None
+    # verbose=0 logs nowhere; without a logger of its own SB3's learn() would still make an
+    # empty /tmp/SB3-<time> directory per call (`gsrl train` sets its run directory's logger)
+    model.set_logger(Logger(folder=None, output_formats=[]))
     if go_explore:  # MEGA, GSRL: random actions once the behaviour goal has been reached
         model.extra_random_prob = go_explore[0].random_prob  # type: ignore[attr-defined]
     value_fn = value_function(model, levels)

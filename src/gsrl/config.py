@@ -44,15 +44,18 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "RELATED": {"related_fraction": 1.0},
     # beyond the paper, under measurement (issue 11): the default plus the route to the goal
     "waypoints": {"target_share": 0.5, "give_up": 3, "waypoint_hops": 8},
-    # + waypoints on exploration episodes only, and test-time planning on the graph
+    # + waypoints on exploration episodes only, and test-time planning on the graph that drops
+    # a waypoint not reached in 25 steps
     "route": {"target_share": 0.5, "give_up": 3, "waypoint_hops": 8,
-              "waypoints_to_target": False, "eval_waypoints": True},
+              "waypoints_to_target": False, "eval_waypoints": True,
+              "eval_waypoint_patience": 25},
     # the paper's algorithm (Sec. 3 as DESIGN.md reads it): every beyond-the-paper key off
     "paper": {"group_mode": "uncertain", "n_groups": 3, "related_fraction": 1.0,
               "certainty": "degree",
               "novelty": 0.0, "last_candidate": "always", "go_explore": 0.0,
               "reach": "none", "explored_quantile": 1.0, "target_share": 0.0, "give_up": 0,
-              "waypoint_hops": 0, "waypoints_to_target": True, "eval_waypoints": False},
+              "waypoint_hops": 0, "waypoints_to_target": True, "eval_waypoints": False,
+              "eval_waypoint_patience": 0},
 }
 
 
