@@ -26,7 +26,7 @@ def tiny_train(tmp_path_factory) -> tuple[Path, str]:
     p = run("train", "--env", "PointMaze-U", "--algo", "her", "--steps", "1200", "--seed", "1",
             "--run-dir", str(run_dir), "--no-progress", "--set", "eval_freq=600",
             "--set", "eval_episodes=2", "--set", "gradient_steps=5", "--set", "batch_size=32",
-            "--set", "learning_starts=400", "--set", "map_episodes=1",
+            "--set", "learning_starts=400", "--set", "map_episodes=1", "--set", "buffer_size=20000",
             cwd=run_dir.parent)  # outside the venv: the closing lines give absolute commands
     assert p.returncode == 0, p.stderr
     return run_dir, p.stdout

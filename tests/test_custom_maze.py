@@ -38,7 +38,8 @@ from gsrl.plotting import load_map
 GSRL = [sys.executable, "-m", "gsrl.cli"]
 ENV = {**os.environ, "PYTHONWARNINGS": "ignore"}
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "mazes" / "spiral.txt"
-TINY = ["--no-progress", "--set", "eval_freq=200", "--set", "eval_episodes=1",
+TINY = ["--no-progress", "--set", "buffer_size=20000", "--set", "eval_freq=200",
+        "--set", "eval_episodes=1",
         "--set", "gradient_steps=2", "--set", "batch_size=16", "--set", "learning_starts=200",
         "--set", "map_episodes=1", "--set", "threads=1"]
 
@@ -298,6 +299,7 @@ def test_custom_maze_trains_through_gym_make(family: str) -> None:
                 [1, "g", 0, 0, 0, 1],
                 [1, 1, 1, 1, 1, 1]]
     config = TrainConfig(algo="gsrl", steps=300, learning_starts=100, batch_size=16,
+                         buffer_size=20_000,
                          gradient_steps=2, threads=1, progress_bar=False)
     grid = family == "GridMaze"
     agent = make_agent(lambda: gym.make(family, maze_map=maze_map), config,

@@ -18,7 +18,7 @@ from rich.console import Console
 from gsrl.experiments.backends import ray_available
 from gsrl.experiments.sweep import compare
 
-TINY = ["gradient_steps=2", "batch_size=16", "net_arch=16,16", "eval_freq=500",
+TINY = ["buffer_size=20000", "gradient_steps=2", "batch_size=16", "net_arch=16,16", "eval_freq=500",
         "eval_episodes=1", "learning_starts=400", "map_episodes=2,5"]
 RUNS = {f"PointMaze-U__{a}__{s}" for a in ("gsrl", "her") for s in (0, 1)}
 
@@ -77,7 +77,7 @@ def test_compare_without_any_evaluation_finishes_and_says_na(tmp_path: Path) -> 
         [sys.executable, "-m", "gsrl.cli", "compare", "--envs", "PointMaze-U", "--algos", "her",
          "--seeds", "1", "--steps", "300", "--out", str(out), "--workers", "1",
          "--set", "eval_freq=5000", "--set", "learning_starts=400", "--set", "batch_size=16",
-         "--set", "net_arch=16,16", "--set", "map_episodes=1"],
+         "--set", "net_arch=16,16", "--set", "map_episodes=1", "--set", "buffer_size=20000"],
         capture_output=True, text=True, timeout=300,
         env={**os.environ, "PYTHONWARNINGS": "ignore", "COLUMNS": "200"})
     assert p.returncode == 0, (p.stdout, p.stderr)

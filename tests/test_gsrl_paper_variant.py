@@ -18,7 +18,8 @@ from gsrl.train import train
 GOLDEN = Path(__file__).parent / "data" / "gsrl_paper_golden.json"
 TINY = ["steps=3000", "learning_starts=400", "gradient_steps=2", "batch_size=16",
         "eval_freq=3000", "eval_episodes=1", "net_arch=16,16", "progress_bar=false",
-        "gsrl.selector_steps=1", "threads=1"]
+        "gsrl.selector_steps=1", "threads=1",
+        "buffer_size=20000"]
 KEYS = ["graph/nodes", "graph/edges", "graph/boundary", "goal/value", "goal/group",
         "goal/graph_distance_to_target"]
 

@@ -16,7 +16,8 @@ from gsrl.train import train
 
 TINY = ["steps=800", "learning_starts=400", "gradient_steps=2", "batch_size=16",
         "eval_freq=800", "eval_episodes=1", "net_arch=16,16", "progress_bar=false",
-        "gsrl.selector_steps=1"]
+        "gsrl.selector_steps=1",
+        "buffer_size=20000"]
 
 
 def _rows(run_dir: Path) -> list[dict[str, str]]:

@@ -128,7 +128,8 @@ def test_wrapper_passes_finite_envs_through_unchanged() -> None:
 
 def tiny_agent(env_fn=None) -> Agent:
     preset = get_preset("PointMaze-U")
-    config = TrainConfig(algo="her", batch_size=8, learning_starts=50, net_arch=(16,),
+    config = TrainConfig(algo="her", batch_size=8, buffer_size=20_000, learning_starts=50,
+                         net_arch=(16,),
                          gradient_steps=1, steps=400, progress_bar=False, threads=1)
     return make_agent(env_fn or (lambda: make_env("PointMaze-U")), config,
                       goal_low=preset.goal_low, goal_high=preset.goal_high,

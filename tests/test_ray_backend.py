@@ -41,7 +41,7 @@ NAME = "PointMaze-U__gsrl__0"
 # 3 training episodes of 200 steps, a checkpoint after each (exact resume needs nothing else:
 # every config resumes exactly; tiny networks keep the run short)
 STEPS = 600
-SETS = ["gradient_steps=2", "batch_size=16", "net_arch=16,16", "eval_freq=200",
+SETS = ["buffer_size=20000", "gradient_steps=2", "batch_size=16", "net_arch=16,16", "eval_freq=200",
         "eval_episodes=1", "learning_starts=100", "checkpoint_every=200", "map_episodes=1,2"]
 
 

@@ -421,7 +421,8 @@ def test_cli_one_line_error_when_bounds_cannot_be_inferred(tmp_path: Path) -> No
 # ---------------------------------------------------------------------- tiny training runs
 TINY = ["steps=400", "learning_starts=200", "gradient_steps=2", "batch_size=16",
         "eval_freq=400", "eval_episodes=1", "net_arch=16,16", "progress_bar=false",
-        "threads=1", "gsrl.selector_steps=1", "map_episodes=1"]
+        "threads=1", "gsrl.selector_steps=1", "map_episodes=1",
+        "buffer_size=20000"]
 
 
 def _rows(run_dir: Path) -> list[dict[str, str]]:
@@ -459,7 +460,8 @@ def test_tiny_training_run(env_id: str, algo: str, tmp_path: Path) -> None:
 def test_cli_trains_on_a_gymnasium_robotics_id(tmp_path: Path) -> None:
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
     run_dir = tmp_path / "reach"
-    sets = ["learning_starts=150", "gradient_steps=2", "batch_size=16", "eval_freq=300",
+    sets = ["buffer_size=20000", "learning_starts=150", "gradient_steps=2", "batch_size=16",
+            "eval_freq=300",
             "eval_episodes=1", "net_arch=16,16", "threads=1"]
     p = subprocess.run([sys.executable, "-m", "gsrl.cli", "train", "--env", "FetchReach-v4",
                         "--algo", "gsrl", "--steps", "300", "--run-dir", str(run_dir),

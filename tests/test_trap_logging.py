@@ -104,6 +104,7 @@ def test_wrapper_reports_the_first_step_the_behaviour_goal_was_reached() -> None
 def test_a_run_logs_the_trap_keys_and_the_map_holds_recent_goals(tmp_path: Path,
                                                                   algo: str) -> None:
     config = TrainConfig(env="PointMaze-U-Far", algo=algo, steps=2400, batch_size=32,
+                         buffer_size=20_000,
                          net_arch=(32, 32), gradient_steps=2, learning_starts=400,
                          eval_freq=2400, eval_episodes=1, progress_bar=False, threads=1,
                          map_episodes=(10,))

@@ -48,7 +48,8 @@ needs_video_extra = pytest.mark.skipif(_video_extra_missing(),
 
 TINY = ["steps=400", "learning_starts=200", "gradient_steps=2", "batch_size=16",
         "eval_freq=400", "eval_episodes=1", "net_arch=16,16", "progress_bar=false",
-        "threads=1", "gsrl.selector_steps=1", "map_episodes=2"]
+        "threads=1", "gsrl.selector_steps=1", "map_episodes=2",
+        "buffer_size=20000"]
 
 
 @pytest.fixture(scope="module")
