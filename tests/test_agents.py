@@ -10,6 +10,7 @@ from stable_baselines3 import DQN, HerReplayBuffer
 
 from gsrl.config import TrainConfig, apply_overrides
 from gsrl.sb3.agents import ExploringDDPG, resolve_backbone, value_function
+from gsrl.sb3.policies import ModeCacheMixin
 from gsrl.train import build_agent
 
 
@@ -85,3 +86,30 @@ def test_value_function_dqn_is_max_q() -> None:
              "desired_goal": th.as_tensor(goals)}
         expected = model.q_net(t).max(dim=1).values.numpy()
     np.testing.assert_allclose(value_function(model)(obs, obs, goals), expected, rtol=1e-6)
+
+
+
+@pytest.mark.parametrize("overrides", [{}, {"backbone": "sac"}, {"env": "GridMaze-U"}],
+                         ids=["ddpg", "sac", "dqn"])
+def test_predict_walks_the_modules_only_when_the_mode_changes(
+        overrides: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+    model = _model(buffer_size=1000, **overrides)
+    policy = model.policy
+    assert isinstance(policy, ModeCacheMixin)
+    calls: list[bool] = []
+    original = th.nn.Module.train
+
+    def counting_train(self: th.nn.Module, mode: bool = True) -> th.nn.Module:
+        calls.append(mode)
+        return original(self, mode)
+
+    monkeypatch.setattr(th.nn.Module, "train", counting_train)
+    obs = model.env.reset()
+    model.predict(obs, deterministic=True)
+    assert calls and not any(calls)                              # SB3 set eval mode ...
+    assert not any(m.training for m in policy.modules())        # ... on every module
+    walked = len(calls)
+    model.predict(obs, deterministic=True)
+    assert len(calls) == walked                                  # already there: no walk
+    policy.set_training_mode(True)                               # a real change still walks
+    assert len(calls) > walked and all(calls[walked:]) and policy.training

@@ -12,7 +12,7 @@ input normaliser is a VecEnv wrapper (:mod:`gsrl.sb3.normalize`, applied in
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
@@ -20,11 +20,13 @@ from gymnasium import spaces
 from stable_baselines3 import DDPG, DQN, SAC, TD3, HerReplayBuffer
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import VecEnv
 
 from gsrl.config import TrainConfig
 from gsrl.proposers.base import ValueFunction
 from gsrl.sb3.her_update import HERUpdateMixin, return_bounds
+from gsrl.sb3.policies import DQNGoalPolicy, SACGoalPolicy, TD3GoalPolicy
 
 
 class RandomActionMixin:
@@ -88,19 +90,31 @@ class ExploringDDPG(SaveHooksMixin, RandomActionMixin, HERUpdateMixin, DDPG):
     """SB3 DDPG with F.3's random-action probability and HER's update (target clipping,
     action L2)."""
 
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        **DDPG.policy_aliases, "MultiInputPolicy": TD3GoalPolicy}
+
 
 class ExploringTD3(SaveHooksMixin, RandomActionMixin, HERUpdateMixin, TD3):
     """SB3 TD3 with F.3's random-action probability and HER's update (target clipping,
     action L2)."""
 
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        **TD3.policy_aliases, "MultiInputPolicy": TD3GoalPolicy}
+
 
 class ExploringSAC(SaveHooksMixin, RandomActionMixin, SAC):
     """SB3 SAC with F.3's random-action probability."""
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        **SAC.policy_aliases, "MultiInputPolicy": SACGoalPolicy}
 
 
 class GoalDQN(SaveHooksMixin, DQN):
     """SB3 DQN (epsilon-greedy) with the save hooks and the same ``extra_random_prob`` hook as
     :class:`RandomActionMixin`: with that probability a uniformly random discrete action."""
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        **DQN.policy_aliases, "MultiInputPolicy": DQNGoalPolicy}
 
     extra_random_prob: Callable[[], float] | None = None
 
