@@ -29,6 +29,7 @@ from gymnasium import spaces
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from cli_helpers import Completed, gsrl_here
 from gsrl.config import ConfigError, TrainConfig, build_config, config_help
 from gsrl.envs.presets import PRESETS
 
@@ -516,7 +517,7 @@ def test_missing_config_file(tmp_path: Path) -> None:
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(blob=st.one_of(
     st.binary(min_size=1, max_size=40).filter(lambda b: not _is_utf8(b)),
-    st.integers(400, 3000).map(lambda n: ("[" * n).encode())))
+    st.integers(400, 1100).map(lambda n: ("[" * n).encode())))   # >= ~1000: "nested too deeply"
 def test_unreadable_yaml_files(yaml_file: Path, blob: bytes) -> None:
     yaml_file.write_bytes(blob)
     assert error_of(build_config, yaml_file).startswith(f"config file {str(yaml_file)!r} ")
@@ -613,10 +614,8 @@ CLI_CASES = {
 }
 
 
-def _run_bad_train(args: list[str], run: Path) -> None:
-    before = snapshot(run)
-    p = subprocess.run([*GSRL, "train", "--run-dir", str(run), "--no-progress", *args],
-                       capture_output=True, text=True, timeout=300, env=ENV)
+def _check_refused(p: Completed | subprocess.CompletedProcess[str], run: Path,
+                   before: dict[str, tuple[bytes, int]]) -> None:
     assert p.returncode == 2, (p.stdout, p.stderr)
     assert "Traceback" not in p.stderr
     lines = p.stderr.splitlines()
@@ -626,5 +625,20 @@ def _run_bad_train(args: list[str], run: Path) -> None:
 
 
 @pytest.mark.parametrize("case", sorted(CLI_CASES))
-def test_gsrl_train_bad_input(case: str, existing_run: Path, tmp_path: Path) -> None:
-    _run_bad_train(CLI_CASES[case](tmp_path), existing_run)
+def test_gsrl_train_bad_input(case: str, existing_run: Path, tmp_path: Path,
+                              capsys: pytest.CaptureFixture[str]) -> None:
+    before = snapshot(existing_run)
+    p = gsrl_here(capsys, "train", "--run-dir", str(existing_run), "--no-progress",
+                  *CLI_CASES[case](tmp_path))
+    _check_refused(p, existing_run, before)
+
+
+@pytest.mark.parametrize("case", ["not-a-goal-env", "typer-usage-error"])
+def test_gsrl_train_bad_input_through_a_process(case: str, existing_run: Path,
+                                               tmp_path: Path) -> None:
+    """Two of the cases through the installed entry point, in a new process."""
+    before = snapshot(existing_run)
+    p = subprocess.run([*GSRL, "train", "--run-dir", str(existing_run), "--no-progress",
+                        *CLI_CASES[case](tmp_path)],
+                       capture_output=True, text=True, timeout=300, env=ENV)
+    _check_refused(p, existing_run, before)

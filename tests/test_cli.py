@@ -1,4 +1,5 @@
-"""The `gsrl` command through subprocess: a tiny run, its run directory, eval, bad input."""
+"""The `gsrl` command: a tiny run through a subprocess, its run directory, eval, bad input
+(in this process through ``gsrl.cli.main``, two cases through a subprocess)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from cli_helpers import Completed, gsrl_here
 
 GSRL = [sys.executable, "-m", "gsrl.cli"]
 ENV = {**os.environ, "PYTHONWARNINGS": "ignore"}
@@ -84,7 +87,8 @@ def test_existing_run_directory_is_refused(tiny_run: Path) -> None:
     assert (tiny_run / "summary.json").read_text() == before
 
 
-def test_a_bad_run_directory_is_one_error_line_without_a_started_line(tmp_path: Path) -> None:
+def test_a_bad_run_directory_is_one_error_line_without_a_started_line(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """Issue 15: `--run-dir FILE` printed "gsrl: training ... -> FILE", then the error; and
     `--resume` of a directory without a checkpoint printed "gsrl: resuming ...", then its."""
     afile = tmp_path / "a-file"
@@ -94,7 +98,7 @@ def test_a_bad_run_directory_is_one_error_line_without_a_started_line(tmp_path: 
     (no_ckpt / "config.yaml").write_text("env: PointMaze-U\nalgo: her\nsteps: 300\n")
     for args, needle in ((["--run-dir", str(afile), "--steps", "10"], "is not a directory"),
                          (["--resume", str(no_ckpt)], "no checkpoint")):
-        p = run("train", *args)
+        p = gsrl_here(capsys, "train", *args)
         assert p.returncode == 2, (p.stdout, p.stderr)
         assert p.stdout == "", p.stdout
         lines = p.stderr.splitlines()
@@ -104,7 +108,7 @@ def test_a_bad_run_directory_is_one_error_line_without_a_started_line(tmp_path: 
     assert sorted(p.name for p in no_ckpt.iterdir()) == ["config.yaml"]
 
 
-@pytest.mark.parametrize("args", [
+BAD_INPUT = [
     ["train", "--env", "NoSuchEnv-v0"],
     ["train", "--set", "stepz=10"],
     ["train", "--set", "steps=-1"],
@@ -112,14 +116,32 @@ def test_a_bad_run_directory_is_one_error_line_without_a_started_line(tmp_path: 
     ["train", "--algo", "nope"],
     ["train", "--config", "/nonexistent/config.yaml"],
     ["eval", "/nonexistent/run"],
-])
-def test_bad_input_is_one_line_exit_2(args: list[str], tmp_path: Path) -> None:
-    p = run(*args, "--run-dir", str(tmp_path / "r")) if args[0] == "train" else run(*args)
+]
+
+
+def _assert_one_line_exit_2(p: Completed | subprocess.CompletedProcess[str], run_dir: Path
+                            ) -> None:
     assert p.returncode == 2, (p.stdout, p.stderr)
     assert "Traceback" not in p.stderr
     lines = [line for line in p.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("gsrl: error: "), p.stderr
-    assert not (tmp_path / "r").exists()
+    assert not run_dir.exists()
+
+
+@pytest.mark.parametrize("args", BAD_INPUT)
+def test_bad_input_is_one_line_exit_2(args: list[str], tmp_path: Path,
+                                      capsys: pytest.CaptureFixture[str]) -> None:
+    run_dir = tmp_path / "r"
+    extra = ["--run-dir", str(run_dir)] if args[0] == "train" else []
+    _assert_one_line_exit_2(gsrl_here(capsys, *args, *extra), run_dir)
+
+
+@pytest.mark.parametrize("args", [BAD_INPUT[0], BAD_INPUT[-1]])
+def test_bad_input_through_the_installed_command(args: list[str], tmp_path: Path) -> None:
+    """The same through a real process (the entry point's own exit code and streams)."""
+    run_dir = tmp_path / "r"
+    extra = ["--run-dir", str(run_dir)] if args[0] == "train" else []
+    _assert_one_line_exit_2(run(*args, *extra), run_dir)
 
 
 def test_envs_lists_every_builtin_id() -> None:

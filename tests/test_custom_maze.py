@@ -21,6 +21,7 @@ import pytest
 import yaml
 
 import gsrl.envs  # noqa: F401  (registers the ids)
+from cli_helpers import gsrl_here
 from gsrl.agent import make_agent
 from gsrl.config import ConfigError, TrainConfig, build_config
 from gsrl.envs import PRESETS, GridMazeEnv, PointMazeEnv, make_env
@@ -95,7 +96,7 @@ def test_file_name_is_the_default_name(tmp_path: Path) -> None:
     assert load_maze(EXAMPLE).name == "spiral"  # its name: line
 
 
-@pytest.mark.parametrize("text, needle", [
+BAD_LAYOUTS = [
     ("#S..#\n#..#\n#..G#\n", "row 2, column 5: the row ends after 4 columns, row 1 has 5"),
     ("#S..#\n#...##\n#..G#\n", "row 2, column 6: the row goes on past row 1's 5 columns"),
     ("#...#\n#..G#\n", "no S (start) cell"),
@@ -113,12 +114,20 @@ def test_file_name_is_the_default_name(tmp_path: Path) -> None:
     ("colour: red\nS.G\n", "line 1: unknown setting 'colour'"),
     ("cell_size: 0.5\nS.G\n", "cell_size 0.5 is out of range; allowed: 1 to 10"),
     ("name: U\nS.G\n", "name 'U' is taken by a built-in layout"),
-])
-def test_bad_layouts_are_one_line_errors(text: str, needle: str, tmp_path: Path) -> None:
+]
+
+
+@pytest.mark.parametrize("text, needle", BAD_LAYOUTS)
+def test_bad_layouts_are_one_line_errors(text: str, needle: str) -> None:
     with pytest.raises(MazeError) as info:
         parse_maze(text)
     assert needle in str(info.value) and "\n" not in str(info.value), str(info.value)
-    # through the CLI: exit 2, the one error line, nothing written
+
+
+# through the CLI (one process each, so two of the layouts): exit 2, the one line, nothing written
+@pytest.mark.parametrize("text, needle", [BAD_LAYOUTS[0], BAD_LAYOUTS[-2]])
+def test_a_bad_layout_through_the_cli_is_one_error_line(text: str, needle: str,
+                                                        tmp_path: Path) -> None:
     path = tmp_path / "bad.txt"
     path.write_text(text)
     out = tmp_path / "runs"
@@ -148,7 +157,8 @@ def test_bad_maze_maps_are_one_line_errors(maze_map: list, kwargs: dict, needle:
         assert needle in str(info.value) and "\n" not in str(info.value), str(info.value)
 
 
-def test_bad_env_or_cell_size_for_the_family(tmp_path: Path) -> None:
+def test_bad_env_or_cell_size_for_the_family(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
     fractional = tmp_path / "half.txt"
     fractional.write_text("cell_size: 2.5\nS.G\n")
     out = tmp_path / "runs"
@@ -164,11 +174,12 @@ def test_bad_env_or_cell_size_for_the_family(tmp_path: Path) -> None:
                                   "maze)"),
     ]
     for args, needle in cases:
-        p = run("train", *args, "--steps", "100", "--out", str(out), "--no-progress")
+        p = gsrl_here(capsys, "train", *args, "--steps", "100", "--out", str(out),
+                      "--no-progress")
         assert p.returncode == 2 and needle in p.stderr, p.stderr
         assert p.stderr.count("\n") == 1 and not out.exists()
-    p = run("compare", "--envs", "PointMaze,GridMaze", "--algos", "her", "--maze",
-            str(fractional), "--out", str(out))
+    p = gsrl_here(capsys, "compare", "--envs", "PointMaze,GridMaze", "--algos", "her",
+                  "--maze", str(fractional), "--out", str(out))
     assert p.returncode == 2 and "a GridMaze needs one" in p.stderr, p.stderr
     assert not out.exists()
 
