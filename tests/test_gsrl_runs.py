@@ -31,8 +31,14 @@ def _last(rows: list[dict[str, str]], key: str) -> float:
     return values[-1]
 
 
-@pytest.mark.parametrize("env_id", ["PointMaze-U", "GridMaze-U"])
-@pytest.mark.parametrize("variant", list(VARIANTS))
+# every preset on the continuous maze; on the discrete one (DQN) those that change which code
+# runs there (groups, related sampling, the graph's route, the paper's keys)
+DISCRETE_VARIANTS = ("NOGroup", "NEIGH3", "RELATED", "route", "paper")
+
+
+@pytest.mark.parametrize(("variant", "env_id"),
+                         [(v, "PointMaze-U") for v in VARIANTS]
+                         + [(v, "GridMaze-U") for v in DISCRETE_VARIANTS])
 def test_every_variant_runs_and_logs_the_map(variant: str, env_id: str, tmp_path: Path) -> None:
     config = build_config(None, [*TINY, f"env={env_id}", "algo=gsrl", f"gsrl.variant={variant}"])
     assert config.gsrl.n_groups == VARIANTS[variant].get("n_groups", 3)

@@ -32,7 +32,7 @@ def tiny(algo: str, env: str, seed: int = 0, **extra: Any) -> TrainConfig:
     fields: dict[str, Any] = dict(
         env=env, algo=algo, steps=STEPS, seed=seed, batch_size=32, buffer_size=20_000,
         net_arch=(32, 32),
-        gradient_steps=4, learning_starts=200, eval_freq=400, eval_episodes=2,
+        gradient_steps=4, learning_starts=200, eval_freq=400, eval_episodes=1,
         checkpoint_every=600, checkpoint_keep=3, progress_bar=False, threads=1,
         normalize=True, target_clip=True, action_l2=1.0)   # the HER benchmark's backbone
     fields.update(extra)
@@ -155,7 +155,7 @@ def test_a_finished_run_can_be_extended(runs: Any, tmp_path: Path) -> None:
 
 # ---------------------------------------------------------------------------- processes
 TINY_SETS = ["batch_size=32", "net_arch=[32,32]", "gradient_steps=4", "learning_starts=200",
-             "eval_freq=400", "eval_episodes=2", "threads=1"]
+             "eval_freq=400", "eval_episodes=2", "threads=1", "buffer_size=20000"]
 
 
 def _gsrl(*args: str) -> list[str]:
