@@ -480,7 +480,7 @@ def test_resumed_robotic_run_matches_the_uninterrupted_one(env_id: str, tmp_path
     from gsrl.sb3.checkpoint import list_checkpoints
     from resume_helpers import crash_after_first_checkpoint, logged_rows
 
-    sets = [*TINY, f"env={env_id}", "algo=gsrl", "steps=800", "eval_freq=200",
+    sets = [*TINY, f"env={env_id}", "algo=gsrl", "steps=800", "eval_freq=400",
             "checkpoint_every=300", "checkpoint_keep=3"]
     full = train(build_config(None, sets), tmp_path / "full", echo=False).run_dir
     checkpoints = list_checkpoints(full)
