@@ -4,8 +4,9 @@ env's compute_reward says; the real target's success is kept; evaluation envs ar
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from gsrl.config import TrainConfig
+from gsrl.config import TrainConfig, build_config
 from gsrl.envs.presets import make_env
 from gsrl.proposers.base import EnvGoalProposer, GoalProposer
 from gsrl.sb3.normalize import GoalVecNormalize, dummy_of
@@ -88,3 +89,22 @@ def _wrapper_chain(env):
         env = env.env
         chain.append(env)
     return chain
+
+
+@pytest.mark.parametrize("sets, train_len, eval_len", [
+    ([], 200, 500),                                               # PointMaze-U's preset (F.2)
+    (["train_episode_steps=50", "eval_episode_steps=60"], 50, 60),
+])
+def test_episode_length_keys_set_the_training_and_evaluation_episodes(
+        sets: list[str], train_len: int, eval_len: int) -> None:
+    config = build_config(None, [*sets, "buffer_size=1000", "env=PointMaze-U", "algo=her"])
+    agent = build_agent(config)
+    lengths = []
+    for env in (agent.env, make_eval_env(config, agent)):
+        env.reset()
+        steps, done = 0, False
+        while not done:
+            _, _, dones, _ = env.step(np.array([env.action_space.sample()]))
+            steps, done = steps + 1, bool(dones[0])
+        lengths.append(steps)
+    assert lengths == [train_len, eval_len]

@@ -290,6 +290,10 @@ class TrainConfig:
     """a custom maze for env PointMaze, PointMaze-Far, GridMaze or GridMaze-Far: a file path
     or the maze text (# wall, . free, S start, G goal; README "Your own maze"); the run
     records the text and trains on env {family}-{maze name}(-Far)"""
+    train_episode_steps: int = 0
+    """steps per training episode; 0 = the env preset's (F.2: 200; the HER code's Fetch: 50)"""
+    eval_episode_steps: int = 0
+    """steps per evaluation episode (success at the last); 0 = the env preset's (F.2: 500)"""
     algo: str = "gsrl"
     """method: gsrl (the paper), her (DDPG/DQN + HER alone), or a baseline: cher, goalgan,
     map, mega"""
@@ -401,7 +405,8 @@ class TrainConfig:
         for name in ("steps", "batch_size", "buffer_size", "eval_freq", "eval_episodes", "threads",
                      "n_sampled_goal"):
             _check_range(name, getattr(self, name), low=1)
-        for name in ("learning_starts", "gradient_steps", "seed", "checkpoint_every"):
+        for name in ("learning_starts", "gradient_steps", "seed", "checkpoint_every",
+                     "train_episode_steps", "eval_episode_steps"):
             _check_range(name, getattr(self, name), low=0)
         _check_range("checkpoint_keep", self.checkpoint_keep, low=1)
         _check_range("learning_rate", self.learning_rate, low=0.0, low_open=True)

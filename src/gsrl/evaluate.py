@@ -33,7 +33,7 @@ from gsrl.sb3.normalize import (
     load_normaliser_file,
     set_normaliser_state,
 )
-from gsrl.train import make_eval_env
+from gsrl.train import episode_length, make_eval_env
 
 
 @dataclass
@@ -128,7 +128,7 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
     cls = ALGO_CLASSES[config.backbone]
     # Only the policy is needed: rebuild a one-slot plain HER buffer instead of the run's
     # (HerReplayBuffer needs an env to rebuild; the training env is cheap to make).
-    env: Any = DummyVecEnv([lambda: Monitor(make_env(config.env))])
+    env: Any = DummyVecEnv([lambda: Monitor(make_env(config.env, **episode_length(config)))])
     levels = sparse_reward_levels(env.envs[0])
     if stats is not None:
         env = GoalVecNormalize(env, clip=config.normalize_clip, training=False)

@@ -124,6 +124,13 @@ def resolve_env_settings(config: TrainConfig) -> TrainConfig:
     return config.with_her_backbone(preset.her_backbone)
 
 
+def episode_length(config: TrainConfig, evaluation: bool = False) -> dict[str, int]:
+    """``make_env`` kwargs for the config's episode length: ``{"max_episode_steps": n}`` when
+    ``train_episode_steps`` / ``eval_episode_steps`` is set, else none (the preset's)."""
+    steps = config.eval_episode_steps if evaluation else config.train_episode_steps
+    return {"max_episode_steps": steps} if steps > 0 else {}
+
+
 def build_agent(config: TrainConfig) -> Agent:
     """The agent of ``config`` on its env, with the discretiser bounds (the config's, else the
     env preset's), per-dimension K, step size and cell mode of the env preset."""
@@ -131,7 +138,8 @@ def build_agent(config: TrainConfig) -> Agent:
     config = resolve_env_settings(config)
     low = config.goal_low or preset.goal_low or None
     high = config.goal_high or preset.goal_high or None
-    return make_agent(lambda: make_env(config.env), config, goal_low=low, goal_high=high,
+    return make_agent(lambda: make_env(config.env, **episode_length(config)), config,
+                      goal_low=low, goal_high=high,
                       max_step=preset.max_step, exact_cells=preset.exact_cells,
                       bins=preset.bins)
 
@@ -148,7 +156,8 @@ def make_eval_env(config: TrainConfig, agent: Agent | None = None,
     :param wrap: an outermost wrapper under the Monitor (the video recorder)"""
 
     def build() -> gym.Env:
-        env = make_env(config.env, evaluation=True, **(env_kwargs or {}))
+        env = make_env(config.env, evaluation=True,
+                       **{**episode_length(config, evaluation=True), **(env_kwargs or {})})
         if agent is not None and agent.eval_wrapper is not None:
             env = agent.eval_wrapper(env)
         if wrap is not None:
