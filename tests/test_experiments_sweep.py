@@ -283,6 +283,27 @@ def test_every_reproduce_preset_plans_valid_runs(name: str) -> None:
                 assert config["gsrl"]["variant"] == spec.algo.split("[")[1].rstrip("]")
 
 
+def test_the_ablation_preset_removes_one_mechanism_per_label() -> None:
+    """Issue 11: each gsrl[route-X] run differs from gsrl[route]'s in X's keys only."""
+    from gsrl.experiments.presets import REPRODUCE
+
+    preset = REPRODUCE["ablation"]
+    per_algo = parse_algo_sets(list(preset.algo_sets), list(preset.algos))
+    configs = {spec.algo: resolve_config(spec)["gsrl"] for spec in plan_runs(
+        preset.envs, preset.algos, [0], preset.steps, list(preset.sets), per_algo)}
+    route = configs.pop("gsrl[route]")
+    assert route["variant"] == "route" and route["waypoint_hops"] == 8
+    changed = {label: {k for k in route if cfg[k] != route[k]} for label, cfg in configs.items()}
+    assert changed == {
+        "gsrl[route-waypoints]": {"waypoint_hops", "eval_waypoints"},
+        "gsrl[route-target]": {"target_share"}, "gsrl[route-give_up]": {"give_up"},
+        "gsrl[route+waypoints_to_target]": {"waypoints_to_target"},
+        "gsrl[route-uniform_replay]": {"related_fraction"}, "gsrl[route-hops]": {"reach"},
+        "gsrl[route-go_explore]": {"go_explore"},
+        "gsrl[route-boundary_s_last]": {"last_candidate"},
+        "gsrl[route-good_turing]": {"certainty"}}
+
+
 def test_reproduce_leaves_out_missing_algorithms_and_runs_the_rest(
         tmp_path: Path, backend: FakeBackend, monkeypatch: pytest.MonkeyPatch) -> None:
     from gsrl.experiments import paper as reproduce_module

@@ -97,6 +97,23 @@ def _variants(names: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]
     return labels, tuple(f"gsrl[{n}]:gsrl.variant={n}" for n in names)
 
 
+# issue 11's ablation: gsrl[route] with one mechanism beyond the paper removed at a time
+# (test-time planning needs no runs of its own: every planning run also logs its policy alone)
+_ROUTE_ABLATION: dict[str, tuple[str, ...]] = {
+    "route-waypoints": ("gsrl.waypoint_hops=0", "gsrl.eval_waypoints=false"),
+    "route-target": ("gsrl.target_share=0",),
+    "route-give_up": ("gsrl.give_up=0",),
+    "route+waypoints_to_target": ("gsrl.waypoints_to_target=true",),
+    "route-uniform_replay": ("gsrl.related_fraction=1",),
+    "route-hops": ("gsrl.reach=none",),
+    "route-go_explore": ("gsrl.go_explore=0",),
+    "route-boundary_s_last": ("gsrl.last_candidate=always",),
+    "route-good_turing": ("gsrl.certainty=degree",),
+}
+_ABLATION_LABELS = ("gsrl[route]", *(f"gsrl[{tag}]" for tag in _ROUTE_ABLATION))
+_ABLATION_SETS = tuple(f"gsrl[{tag}]:{kv}" for tag, sets in _ROUTE_ABLATION.items()
+                       for kv in ("gsrl.variant=route", *sets))
+
 _GROUP_LABELS, _GROUP_SETS = _variants(_GROUPS)
 _DISCRETE_LABELS, _DISCRETE_SETS = _variants(_DISCRETE)
 _RELATED_LABELS, _RELATED_SETS = _variants(_RELATED)
@@ -153,6 +170,13 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         notes=("HER reaches 0.0 at every evaluation of 100k steps on PointMaze-S-Far (seeds 0 "
                "and 1); the README's table is the gsrl/her/gsrl[paper] part of this sweep "
                "with 5 seeds (docs/results/issue11_hard)",)),
+    ReproducePreset(
+        name="ablation", what="Issue 11's ablation on PointMaze-M-Far: gsrl[route] and, one at "
+                              "a time, each of its mechanisms beyond the paper removed",
+        envs=("PointMaze-M-Far",), algos=_ABLATION_LABELS, algo_sets=_ABLATION_SETS,
+        sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
+        budget="10 variants x 3 seeds x 50k steps = 1.5M env steps: about 1.5-2 h (M-Far runs "
+               "of gsrl[route] took 5-7 min each, two at a time)"),
     ReproducePreset(
         name="f5", what="App. F.5: exploration, graph nodes and edges at episodes 10/50/100, "
                         "GSRL vs HER (its passive graph)",
