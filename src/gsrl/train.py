@@ -124,7 +124,7 @@ def resolve_env_settings(config: TrainConfig) -> TrainConfig:
     return config.with_her_backbone(preset.her_backbone)
 
 
-def episode_length(config: TrainConfig, evaluation: bool = False) -> dict[str, int]:
+def episode_length(config: TrainConfig, evaluation: bool = False) -> dict[str, Any]:
     """``make_env`` kwargs for the config's episode length: ``{"max_episode_steps": n}`` when
     ``train_episode_steps`` / ``eval_episode_steps`` is set, else none (the preset's)."""
     steps = config.eval_episode_steps if evaluation else config.train_episode_steps
