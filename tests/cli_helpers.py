@@ -8,25 +8,18 @@ reads its first argument, so the many bad-input checks call ``main()`` here; a f
 
 from __future__ import annotations
 
+import subprocess
 import sys
-from dataclasses import dataclass
 
 import pytest
 
 from gsrl.cli import main
 
 
-@dataclass
-class Completed:
-    """What ``subprocess.run(..., capture_output=True, text=True)`` would have returned."""
-
-    returncode: int
-    stdout: str
-    stderr: str
-
-
-def gsrl_here(capsys: pytest.CaptureFixture[str], *args: str) -> Completed:
-    """``gsrl ARGS`` through :func:`gsrl.cli.main` in this process."""
+def gsrl_here(capsys: pytest.CaptureFixture[str], *args: str
+              ) -> subprocess.CompletedProcess[str]:
+    """``gsrl ARGS`` through :func:`gsrl.cli.main` in this process, returned as
+    ``subprocess.run(..., capture_output=True, text=True)`` would return it."""
     capsys.readouterr()   # earlier output is not the command's
     argv = sys.argv
     sys.argv = ["gsrl", *args]
@@ -38,4 +31,4 @@ def gsrl_here(capsys: pytest.CaptureFixture[str], *args: str) -> Completed:
     finally:
         sys.argv = argv
     out = capsys.readouterr()
-    return Completed(code, out.out, out.err)
+    return subprocess.CompletedProcess(["gsrl", *args], code, out.out, out.err)

@@ -29,7 +29,7 @@ from gymnasium import spaces
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from cli_helpers import Completed, gsrl_here
+from cli_helpers import gsrl_here
 from gsrl.config import ConfigError, TrainConfig, build_config, config_help
 from gsrl.envs.presets import PRESETS
 
@@ -615,7 +615,7 @@ CLI_CASES = {
 }
 
 
-def _check_refused(p: Completed | subprocess.CompletedProcess[str], run: Path,
+def _check_refused(p: subprocess.CompletedProcess[str], run: Path,
                    before: dict[str, tuple[bytes, int]]) -> None:
     assert p.returncode == 2, (p.stdout, p.stderr)
     assert "Traceback" not in p.stderr

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from cli_helpers import Completed, gsrl_here
+from cli_helpers import gsrl_here
 
 GSRL = [sys.executable, "-m", "gsrl.cli"]
 ENV = {**os.environ, "PYTHONWARNINGS": "ignore"}
@@ -119,7 +119,7 @@ BAD_INPUT = [
 ]
 
 
-def _assert_one_line_exit_2(p: Completed | subprocess.CompletedProcess[str], run_dir: Path
+def _assert_one_line_exit_2(p: subprocess.CompletedProcess[str], run_dir: Path
                             ) -> None:
     assert p.returncode == 2, (p.stdout, p.stderr)
     assert "Traceback" not in p.stderr

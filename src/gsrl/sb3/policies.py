@@ -19,17 +19,16 @@ from stable_baselines3.td3.policies import MultiInputPolicy as TD3MultiInputPoli
 class ModeCacheMixin:
     """``set_training_mode`` does nothing when the policy is already in that mode.
 
-    The mode is remembered here, and only this method sets it (SB3 calls it before every
-    gradient phase and every ``predict``), so the cache cannot go stale through SB3.
+    The mode is ``nn.Module.training`` of the policy itself, which SB3's
+    ``set_training_mode`` and torch's ``train()`` / ``eval()`` both set, so it cannot go stale.
     """
 
-    _cached_mode: bool | None = None
+    training: bool
 
     def set_training_mode(self, mode: bool) -> None:
-        if self._cached_mode is mode:
+        if self.training == mode:
             return
         super().set_training_mode(mode)  # type: ignore[misc]
-        self._cached_mode = mode
 
 
 class TD3GoalPolicy(ModeCacheMixin, TD3MultiInputPolicy):
