@@ -146,4 +146,14 @@ def test_waypoints_train_and_evaluate_on_the_graph(tmp_path: Path) -> None:
     alone = load_run(result.run_dir, plan=False)   # gsrl eval --policy-only
     assert not isinstance(alone.eval_env.envs[0].env, WaypointWrapper)
     with pytest.raises(Exception, match="waypoint_hops"):
-        build_config(None, ["gsrl.eval_waypoints=true"])
+        build_config(None, ["gsrl.eval_waypoints=true", "gsrl.waypoint_hops=0"])
+
+
+def test_eval_policy_alone_false_evaluates_once(tmp_path: Path) -> None:
+    """The default plans at test time; eval_policy_alone=false drops the second evaluation."""
+    config = build_config(None, [*TINY, "env=PointMaze-U-Far", "algo=gsrl",
+                                 "eval_policy_alone=false"])
+    assert config.gsrl.eval_waypoints   # the default: the route, test-time planning
+    rows = _rows(train(config, tmp_path / "run", echo=False).run_dir)
+    assert [r for r in rows if r.get("eval/success_rate", "") != ""]
+    assert all(r.get("eval_policy/success_rate", "") == "" for r in rows)

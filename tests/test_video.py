@@ -195,7 +195,9 @@ def test_overlay_draws_the_graph_under_the_maze(fixture: str, env_id: str, offse
     h, w = render.shape[:2]
     snap, _source = graph_snapshot(run_dir, env_id)
     assert snap["nodes"].size > 5
-    free = np.all(render == 255, axis=-1)
+    # white in the maze's render and not under the agent (which hides a node in both frames)
+    agent = np.abs(p0[:h, :w].astype(int) - render.astype(int)).sum(axis=-1) > 30
+    free = np.all(render == 255, axis=-1) & ~agent
     pix = node_pixels(snap, render, width=15.0, offset=offset)
     on_free = pix[free[pix[:, 0], pix[:, 1]]]
     assert len(on_free) > 5

@@ -42,13 +42,21 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "DISCRETE30": {"bins": 30},
     "ALL": {"related_fraction": 0.0},
     "RELATED": {"related_fraction": 1.0},
-    # beyond the paper, under measurement (issue 11): the default plus the route to the goal
-    "waypoints": {"target_share": 0.5, "give_up": 3, "waypoint_hops": 8},
-    # + waypoints on exploration episodes only, and test-time planning on the graph that drops
-    # a waypoint not reached in 25 steps
+    # beyond the paper (issue 11). The default is the route along the graph: waypoints on
+    # exploration episodes, the real target on half the episodes once reached, and test-time
+    # planning on the graph that drops a waypoint not reached in 25 steps. "route" names it.
     "route": {"target_share": 0.5, "give_up": 3, "waypoint_hops": 8,
               "waypoints_to_target": False, "eval_waypoints": True,
               "eval_waypoint_patience": 25},
+    # the route's first form: waypoints on every episode, no test-time planning
+    "waypoints": {"target_share": 0.5, "give_up": 3, "waypoint_hops": 8,
+                  "waypoints_to_target": True, "eval_waypoints": False,
+                  "eval_waypoint_patience": 0},
+    # the default before the route (issue 11's frontier fixes only: certainty, s_last, go-explore,
+    # the hop cutoff, uniform replay), as measured in docs/results/issue11_hard and _easy
+    "frontier": {"target_share": 0.0, "give_up": 0, "waypoint_hops": 0,
+                 "waypoints_to_target": True, "eval_waypoints": False,
+                 "eval_waypoint_patience": 0},
     # the paper's algorithm (Sec. 3 as DESIGN.md reads it): every beyond-the-paper key off
     "paper": {"group_mode": "uncertain", "n_groups": 3, "related_fraction": 1.0,
               "certainty": "degree",
@@ -80,7 +88,9 @@ class GSRLConfig:
     variant: str = "UNCERT3"
     """ablation preset (sets the keys below unless given explicitly): NOGroup, UNCERT2,
     UNCERT3, UNCERT4, NEIGH3, DISCRETE10, DISCRETE20, DISCRETE30, ALL, RELATED; paper = the
-    paper's algorithm, every beyond-the-paper key below at its paper value"""
+    paper's algorithm, every beyond-the-paper key below at its paper value; route = the
+    default; waypoints = the route without test-time planning; frontier = the default before
+    the route (no waypoints, no target episodes)"""
     bins: int = 20
     """K: uniform bins per goal dimension of the discretiser (F.3: 20)"""
     group_mode: str = "uncertain"
@@ -134,23 +144,23 @@ class GSRLConfig:
     explored_quantile: float = 1.0
     """beyond the paper: Eq. (4) only among the chosen group's least-visited members, visits
     <= this quantile of the group's; 1 = every member (the paper)"""
-    target_share: float = 0.0
+    target_share: float = 0.5
     """beyond the paper: probability that an episode's behaviour goal is the real target g*
     itself, once g*'s cell is a graph node (it has been reached); 0 = always Eq. (4)"""
-    give_up: int = 0
+    give_up: int = 3
     """beyond the paper: a goal cell missed this many episodes in a row ranks below every
     other candidate until it is reached again; 0 = never (the paper)"""
-    waypoint_hops: int = 0
+    waypoint_hops: int = 8
     """beyond the paper: while the behaviour goal is more than this many graph hops ahead, the
     policy is given the cell this many hops ahead on the graph's shortest path to it; 0 = the
     behaviour goal itself (the paper)"""
-    waypoints_to_target: bool = True
+    waypoints_to_target: bool = False
     """beyond the paper, with waypoint_hops > 0: also give waypoints on episodes whose behaviour
     goal is the real target (target_share); false = those episodes act for the target itself"""
-    eval_waypoint_patience: int = 0
+    eval_waypoint_patience: int = 25
     """with eval_waypoints: a waypoint not reached in this many steps ends test-time planning
     for the episode (the policy then acts for the target itself); 0 = no limit"""
-    eval_waypoints: bool = False
+    eval_waypoints: bool = True
     """beyond the paper: evaluation plans on the graph too (test-time waypoints towards the
     real target, as MAP plans at test time; needs waypoint_hops > 0); false = the policy alone"""
 
@@ -371,6 +381,10 @@ class TrainConfig:
     """env steps between evaluations on the evaluation goal"""
     eval_episodes: int = 10
     """episodes per evaluation (deterministic actions, success at the last step)"""
+    eval_policy_alone: bool = True
+    """a run that plans at test time (map.eval_planner, gsrl.eval_waypoints) also evaluates
+    the policy alone at each evaluation (eval_policy/success_rate); false skips it (one
+    evaluation per eval_freq instead of two)"""
     threads: int = 2
     """torch CPU threads for this run (2 measured 1.56x faster than 1 for one DDPG run on 2
     cores; use 1 per run when several runs share the machine)"""

@@ -241,7 +241,8 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     named: dict[str, BaseCallback] = {"eval": eval_cb, "reporter": reporter, "stats": stats_cb,
                                       "maps": maps_cb}
     policy_cb = None
-    if agent.eval_wrapper is not None:   # the evaluation plans: the policy alone beside it
+    # the evaluation plans: the policy alone beside it, unless eval_policy_alone is off
+    if agent.eval_wrapper is not None and config.eval_policy_alone:
         policy_cb = PolicyEvalCallback(make_eval_env(config), seed=config.seed + 20_000,
                                        n_eval_episodes=config.eval_episodes,
                                        eval_freq=config.eval_freq, deterministic=True)

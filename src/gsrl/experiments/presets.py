@@ -161,15 +161,15 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         budget="2 variants x 5 seeds x 30k steps = 300k env steps: 12-18 min"),
     ReproducePreset(
         name="hard", what="Hard exploration (issue 11): far-goal S and M mazes, where HER "
-                          "alone does not find the target; GSRL, GSRL with the route along the "
-                          "graph, the paper's GSRL, HER and the baselines",
+                          "alone does not find the target; GSRL (the route along the graph), "
+                          "its form before the route, the paper's GSRL, HER and the baselines",
         envs=("PointMaze-S-Far", "PointMaze-M-Far"),
-        algos=("gsrl", "gsrl[route]", "gsrl[paper]", "her", "mega", "map", "cher"),
+        algos=("gsrl", "gsrl[frontier]", "gsrl[paper]", "her", "mega", "map", "cher"),
         sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
         budget=HARD_BUDGET,
         notes=("HER reaches 0.0 at every evaluation of 100k steps on PointMaze-S-Far (seeds 0 "
-               "and 1); the README's table is the gsrl/her/gsrl[paper] part of this sweep "
-               "with 5 seeds (docs/results/issue11_hard)",)),
+               "and 1); the README's table is the gsrl/her/map/mega/cher part of this sweep "
+               "(gsrl and her with 5 seeds: docs/results/issue11_route25)",)),
     ReproducePreset(
         name="ablation", what="Issue 11's ablation on PointMaze-M-Far: gsrl[route] and, one at "
                               "a time, each of its mechanisms beyond the paper removed",
