@@ -157,3 +157,11 @@ def test_eval_policy_alone_false_evaluates_once(tmp_path: Path) -> None:
     rows = _rows(train(config, tmp_path / "run", echo=False).run_dir)
     assert [r for r in rows if r.get("eval/success_rate", "") != ""]
     assert all(r.get("eval_policy/success_rate", "") == "" for r in rows)
+
+
+def test_the_route_variant_is_the_default() -> None:
+    """VARIANTS["route"] names the dataclass defaults; the two must not drift apart."""
+    default, route = build_config(None, []).gsrl, build_config(None, ["gsrl.variant=route"]).gsrl
+    route.variant = default.variant
+    assert route == default
+    assert build_config(None, ["gsrl.variant=frontier"]).gsrl.waypoint_hops == 0

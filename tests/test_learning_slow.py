@@ -37,7 +37,7 @@ def test_dqn_her_learns_gridmaze_u(tmp_path: Path) -> None:
 
 def test_gsrl_learns_pointmaze_u_far(tmp_path: Path) -> None:
     # measured with today's default, the route (eval every 2.5k, threads=1: the first 20k steps
-    # of the docs/results/issue11_route25/u_far runs): seeds 0, 1, 2 reach 1.0 at 5k, 5k and 5k
+    # of the docs/results/issue11_route25/u_far runs): seeds 0, 1, 2 reach 0.9 at 5k, 5k and 5k
     # with test-time planning (the policy alone at 5k, 10k and 12.5k). The paper's GSRL
     # (gsrl.variant=paper) was trapped with seed 0 (README, "The paper's GSRL")
     best = [_best(tmp_path / f"s{seed}", "env=PointMaze-U-Far", "algo=gsrl", "steps=20000",
