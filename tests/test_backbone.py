@@ -294,6 +294,42 @@ def test_clipping_and_penalty_change_the_update() -> None:
     assert not th.equal(results[0][actor_key], results[2][actor_key])   # the penalty acts
 
 
+def test_phase_target_update_moves_the_targets_once_per_phase() -> None:
+    """target_update=phase (the HER code's update_target_net once per cycle): after a phase of
+    3 gradient steps each target parameter is ``t0 + tau (p3 - t0)``, one Polyak step towards
+    the phase's final weights; with step (SB3) the targets moved three times, so differ."""
+    model = _agent(target_update="phase", tau=0.05).model
+    assert model.target_update == "phase"
+    model.learn(400)
+    start = _state(model)
+    results = {}
+    for mode in ("phase", "step"):
+        _load(model, start)
+        model.target_update = mode
+        np.random.seed(7)  # noqa: NPY002
+        model.train(gradient_steps=3, batch_size=32)
+        results[mode] = copy.deepcopy(model.policy.state_dict())
+    after, before = results["phase"], start["policy"]
+    pairs = [(k, k.replace("_target", "", 1)) for k in after if k.startswith(
+        ("actor_target.", "critic_target."))]
+    assert len(pairs) >= 8
+    for target_key, online_key in pairs:
+        t0, p3 = before[target_key].double(), after[online_key].double()
+        np.testing.assert_allclose(after[target_key].double().numpy(),
+                                   (t0 + 0.05 * (p3 - t0)).numpy(), atol=1e-6, err_msg=target_key)
+    assert not th.allclose(results["step"]["critic_target.qf0.0.weight"],
+                           after["critic_target.qf0.0.weight"])
+
+
+def test_phase_target_update_needs_our_ddpg_update() -> None:
+    with pytest.raises(ConfigError, match="target_update=phase needs backbone ddpg or td3"):
+        apply_overrides(TrainConfig(), {"target_update": "phase", "backbone": "sac"}).validate()
+    config = apply_overrides(TrainConfig(), {"env": "GridMaze-U", "algo": "her",
+                                             "target_update": "phase"}).validate()
+    with pytest.raises(ConfigError, match="target_update=phase needs backbone ddpg or td3"):
+        build_agent(config)
+
+
 def test_critic_values_stay_in_the_clipped_range_when_trained_on_clipped_targets() -> None:
     """With every TD target clipped to [-50, 0], a critic trained from a large positive bias
     comes down; without clipping, targets follow the bias (bootstrapped values above 0)."""
@@ -366,7 +402,7 @@ def test_a_run_saves_the_statistics_and_gsrl_eval_uses_them(tmp_path: Path) -> N
 
 @pytest.mark.parametrize(("key", "value"), [("normalize_clip", 0.0), ("normalize_clip", -1.0),
                                             ("action_l2", -0.5), ("normalize", "maybe"),
-                                            ("target_clip", 3)])
+                                            ("target_clip", 3), ("target_update", "cycle")])
 def test_bad_values_of_the_new_keys(key: str, value: Any) -> None:
     with pytest.raises(ConfigError, match=key):
         apply_overrides(TrainConfig(), {key: value}).validate()

@@ -100,6 +100,7 @@ CHOICES = {
     "algo": ("her", "gsrl", "cher", "goalgan", "map", "mega"),
     "backbone": ("auto", "ddpg", "td3", "sac", "dqn"),
     "goal_selection_strategy": ("future", "final", "episode"),
+    "target_update": ("step", "phase"),
     "gsrl.variant": ("NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3", "DISCRETE10",
                      "DISCRETE20", "DISCRETE30", "ALL", "RELATED"),
     "gsrl.group_mode": ("uncertain", "neighbour"), "gsrl.related_anchor": ("last", "episode"),

@@ -325,6 +325,9 @@ class TrainConfig:
     """discount factor (HER benchmark setting)"""
     tau: float = 0.02
     """soft target update rate, 1 - polyak (F.3: polyak 0.98)"""
+    target_update: str = "step"
+    """when DDPG/TD3's target networks move by tau: step (after every gradient step, SB3) or
+    phase (once after each episode's gradient steps, the HER code's update_target_net)"""
     buffer_size: int = 1_000_000
     """replay buffer capacity in transitions (HER benchmark: 1e6)"""
     learning_starts: int = 1000
@@ -430,6 +433,10 @@ class TrainConfig:
         _check_range("threads", self.threads, low=1, high=MAX_THREADS)
         _check_device(self.device)
         _check_range("tau", self.tau, low=0.0, high=1.0, low_open=True)
+        _check_choice("target_update", self.target_update, ("step", "phase"))
+        if self.target_update == "phase" and self.backbone in ("sac", "dqn"):
+            raise ConfigError(f"target_update=phase needs backbone ddpg or td3 (got "
+                              f"{self.backbone}: SB3's own update)")
         _check_range("action_noise", self.action_noise, low=0.0)
         _check_range("random_action_prob", self.random_action_prob, low=0.0, high=1.0)
         _check_range("normalize_clip", self.normalize_clip, low=0.0, low_open=True)

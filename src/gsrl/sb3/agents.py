@@ -23,7 +23,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import VecEnv
 
-from gsrl.config import TrainConfig
+from gsrl.config import ConfigError, TrainConfig
 from gsrl.proposers.base import ValueFunction
 from gsrl.sb3.her_update import HERUpdateMixin, return_bounds
 from gsrl.sb3.policies import DQNGoalPolicy, SACGoalPolicy, TD3GoalPolicy
@@ -173,6 +173,9 @@ def make_model(config: TrainConfig, env: VecEnv,
     """
     config = config.with_her_backbone(True)   # keys left unset: the HER benchmark's
     backbone = resolve_backbone(config, env.action_space)
+    if config.target_update != "step" and backbone not in ("ddpg", "td3"):
+        raise ConfigError(f"target_update={config.target_update} needs backbone ddpg or td3 "
+                          f"(got {backbone}: SB3's own update)")
     buffer_kwargs = {"n_sampled_goal": config.n_sampled_goal,
                      "goal_selection_strategy": config.goal_selection_strategy}
     buffer_kwargs.update(replay_buffer_kwargs or {})
@@ -211,7 +214,8 @@ def make_model(config: TrainConfig, env: VecEnv,
     if backbone in ("ddpg", "td3"):   # SAC keeps SB3's update (implementation_details)
         extra = {"action_l2": float(config.action_l2 or 0.0),
                  "target_bounds": return_bounds(reward_levels, config.gamma)
-                 if config.target_clip else None}
+                 if config.target_clip else None,
+                 "target_update": config.target_update}
     return cls(**common, tau=config.tau, action_noise=noise,
                random_action_prob=config.random_action_prob, **extra)
 

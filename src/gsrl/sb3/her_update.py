@@ -10,6 +10,10 @@ noise and no policy delay) with the same algorithm plus the two parts of OpenAI'
 - **action L2 penalty**: ``L_pi = -mean Q(s, pi(s)) + action_l2 * mean(pi(s)^2)`` on the
   scaled actions in [-1, 1] (HER's ``action_l2 = 1``).
 
+and, as an option, the HER code's schedule of the target networks: ``target_update="phase"``
+moves them once, after the phase's last gradient step (its ``update_target_net()`` after
+``n_batches`` calls of ``train()``), instead of after every gradient step (SB3, the default).
+
 and does the same arithmetic with less overhead than SB3's loop:
 
 - the dict observations are flattened once per batch (SB3's ``CombinedExtractor`` has no
@@ -103,21 +107,28 @@ class HERUpdateMixin:
 
     :param target_bounds: ``(lo, hi)`` the TD target is clipped to; ``None``: no clipping
     :param action_l2: weight of the actor's action L2 penalty; 0: none
+    :param target_update: ``"step"``: Polyak-average the target networks after every actor
+        update (SB3); ``"phase"``: once per ``train()`` call, after its last gradient step (the
+        HER code's ``update_target_net()`` once per cycle)
     """
 
     def __init__(self, *args: Any, target_bounds: tuple[float, float] | None = None,
-                 action_l2: float = 0.0, **kwargs: Any):
+                 action_l2: float = 0.0, target_update: str = "step", **kwargs: Any):
+        if target_update not in ("step", "phase"):
+            raise ValueError(f"target_update={target_update!r}: step or phase")
         self.target_bounds = None if target_bounds is None else (
             float(target_bounds[0]), float(target_bounds[1]))
         self.action_l2 = float(action_l2)
+        self.target_update = target_update
         super().__init__(*args, **kwargs)
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         policy: Any = self.policy  # type: ignore[attr-defined]
         if not _flatten_once(policy):   # e.g. a learned features extractor: SB3's loop
-            if self.target_bounds is not None or self.action_l2 > 0:
-                raise ValueError("target clipping and action_l2 need parameter-free features "
-                                 "extractors (SB3's CombinedExtractor)")
+            if self.target_bounds is not None or self.action_l2 > 0 \
+                    or self.target_update != "step":
+                raise ValueError("target clipping, action_l2 and target_update=phase need "
+                                 "parameter-free features extractors (SB3's CombinedExtractor)")
             super().train(gradient_steps, batch_size)  # type: ignore[misc]
             return
         actor, critic = policy.actor, policy.critic
@@ -139,6 +150,16 @@ class HERUpdateMixin:
         noise_clip = float(self.target_noise_clip)  # type: ignore[attr-defined]
         delay = int(self.policy_delay)  # type: ignore[attr-defined]
         gamma = float(self.gamma)  # type: ignore[attr-defined]
+        per_step = self.target_update == "step"
+
+        def polyak() -> None:
+            with th.no_grad():
+                for params, targets in pairs:
+                    th._foreach_lerp_(targets, params, tau)
+                for stats, stats_target in norm_stats:
+                    for s, t in zip(stats, stats_target, strict=True):
+                        t.copy_(s)
+
         critic_losses: list[th.Tensor] = []
         actor_losses: list[th.Tensor] = []
         for _ in range(gradient_steps):
@@ -180,12 +201,10 @@ class HERUpdateMixin:
                 actor_loss.backward(inputs=actor_params)   # no critic gradients
                 actor.optimizer.step()
                 actor_losses.append(actor_loss.detach())
-                with th.no_grad():
-                    for params, targets in pairs:
-                        th._foreach_lerp_(targets, params, tau)
-                    for stats, stats_target in norm_stats:
-                        for s, t in zip(stats, stats_target, strict=True):
-                            t.copy_(s)
+                if per_step:
+                    polyak()
+        if actor_losses and not per_step:   # the HER code: once per phase
+            polyak()
 
         self.logger.record("train/n_updates", self._n_updates,  # type: ignore[attr-defined]
                            exclude="tensorboard")
