@@ -46,7 +46,7 @@ RANGES: dict[str, tuple[float | None, bool, float | None, bool]] = {
     "random_action_prob": (0, False, 1, False), "n_sampled_goal": (1, False, None, False),
     "eval_freq": (1, False, None, False), "eval_episodes": (1, False, None, False),
     "threads": (1, False, 1024, False), "checkpoint_every": (0, False, None, False),
-    "checkpoint_keep": (1, False, None, False),
+    "checkpoint_keep": (1, False, None, False), "eval_envs": (1, False, None, False),
     "train_episode_steps": (0, False, None, False), "eval_episode_steps": (0, False, None, False),
     "normalize_clip": (0, True, None, False), "action_l2": (0, False, None, False),
     "dqn.exploration_fraction": (0, False, 1, False),

@@ -165,3 +165,53 @@ def test_the_route_variant_is_the_default() -> None:
     route.variant = default.variant
     assert route == default
     assert build_config(None, ["gsrl.variant=frontier"]).gsrl.waypoint_hops == 0
+
+
+def test_batched_evaluation_plays_the_same_episodes_as_one_env_per_episode(
+        tmp_path: Path) -> None:
+    """eval_envs=3: the evaluation env holds 3 envs, each with its own test-time planner,
+    seeded seed + 10000 + i; SB3's evaluate_policy plays one episode in each, visiting the same
+    cells step by step as three one-env evaluations seeded the same way (DQN on the grid maze:
+    argmax actions, so batching cannot change an action by rounding)."""
+    from types import SimpleNamespace
+
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from gsrl.agent import graph_eval_wrapper
+    from gsrl.evaluate import load_run
+    from gsrl.sb3.wrappers import WaypointWrapper
+    from gsrl.train import make_eval_env
+
+    config = build_config(None, [*TINY, "env=GridMaze-U-Far", "algo=gsrl", "eval_envs=3",
+                                 "eval_episodes=3"])
+    result = train(config, tmp_path / "run", echo=False)
+    evaluations = np.load(result.run_dir / "evaluations.npz")
+    assert evaluations["results"].shape[1] == 3        # 3 episodes per evaluation
+    feed = load_run(result.run_dir).eval_env.envs[0].env.feed   # the run's final graph
+    planning = SimpleNamespace(eval_wrapper=graph_eval_wrapper(
+        feed, config.gsrl.waypoint_hops, config.gsrl.eval_waypoint_patience))
+
+    def play(env: object, episodes: int) -> dict[int, list[tuple[float, ...]]]:
+        cells: dict[int, list[tuple[float, ...]]] = {}
+
+        def record(local: dict, _: dict) -> None:
+            if not local["done"]:
+                ag = local["new_observations"]["achieved_goal"][local["i"]]
+                cells.setdefault(local["i"], []).append(tuple(float(v) for v in ag))
+
+        evaluate_policy(result.model, env, n_eval_episodes=episodes,  # type: ignore[arg-type]
+                        deterministic=True, callback=record)
+        return cells
+
+    batched = make_eval_env(config, planning, n_envs=3)  # type: ignore[arg-type]
+    wrappers = [e.env for e in batched.envs]
+    assert all(isinstance(w, WaypointWrapper) for w in wrappers)
+    assert len({id(w) for w in wrappers}) == 3
+    together = play(batched, 3)
+    for i in range(3):
+        single = make_eval_env(config, planning)  # type: ignore[arg-type]
+        single.seed(config.seed + 10_000 + i)
+        alone = play(single, 1)[0]
+        assert len(alone) == len(together[i]) > 100
+        assert alone == together[i], f"env {i}"
+    assert any(len(set(c)) > 1 for c in together.values())   # the agent moves

@@ -15,6 +15,7 @@ experience subclass); the proposer gets the model's critic as its value function
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -312,12 +313,14 @@ def map_eval_wrapper(config: TrainConfig, planner: LandmarkPlanner
     subgoals while success and reward stay those of the real target.
 
     The evaluation planner shares the training planner's critic and states but has its own
-    generator, so evaluation does not perturb training's random stream.
+    generator, so evaluation does not perturb training's random stream; each evaluation env
+    (``eval_envs``) gets its own planner and generator.
     """
+    built = itertools.count()
 
     def wrap(env: gym.Env) -> gym.Env:
-        own = planner_from_config(config, planner.value_fn, planner.source, seed_offset=3,
-                                  max_step=planner.max_step)
+        own = planner_from_config(config, planner.value_fn, planner.source,
+                                  seed_offset=3 + 1000 * next(built), max_step=planner.max_step)
         return PlannerWrapper(env, own, config.map.replan_every, relabel_reward=False)
 
     return wrap

@@ -384,6 +384,9 @@ class TrainConfig:
     """env steps between evaluations on the evaluation goal"""
     eval_episodes: int = 10
     """episodes per evaluation (deterministic actions, success at the last step)"""
+    eval_envs: int = 10
+    """an evaluation plays its episodes side by side in min(eval_envs, eval_episodes) envs, one
+    batched forward pass per step; 1 = one after another (as before 2026-12-17)"""
     eval_policy_alone: bool = True
     """a run that plans at test time (map.eval_planner, gsrl.eval_waypoints) also evaluates
     the policy alone at each evaluation (eval_policy/success_rate); false skips it (one
@@ -420,7 +423,7 @@ class TrainConfig:
         _check_choice("goal_selection_strategy", self.goal_selection_strategy,
                       ("future", "final", "episode"))
         for name in ("steps", "batch_size", "buffer_size", "eval_freq", "eval_episodes", "threads",
-                     "n_sampled_goal"):
+                     "n_sampled_goal", "eval_envs"):
             _check_range(name, getattr(self, name), low=1)
         for name in ("learning_starts", "gradient_steps", "seed", "checkpoint_every",
                      "train_episode_steps", "eval_episode_steps"):

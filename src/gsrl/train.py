@@ -146,14 +146,17 @@ def build_agent(config: TrainConfig) -> Agent:
 
 def make_eval_env(config: TrainConfig, agent: Agent | None = None,
                   env_kwargs: dict[str, Any] | None = None,
-                  wrap: Callable[[gym.Env], gym.Env] | None = None) -> VecEnv:
+                  wrap: Callable[[gym.Env], gym.Env] | None = None,
+                  n_envs: int = 1) -> VecEnv:
     """Evaluation VecEnv: the real target (the preset's evaluation goal), never wrapped by a
-    goal proposer (only by the agent's ``eval_wrapper``, e.g. a planner); seeded apart from
-    the training env. With ``normalize``, a :class:`GoalVecNormalize` that does not learn
-    (EvalCallback copies the training statistics into it before every evaluation).
+    goal proposer (only by the agent's ``eval_wrapper``, e.g. a planner, one per env); seeded
+    apart from the training env. With ``normalize``, a :class:`GoalVecNormalize` that does not
+    learn (EvalCallback copies the training statistics into it before every evaluation).
 
     :param env_kwargs: extra :func:`make_env` kwargs, e.g. ``render_mode="rgb_array"``
-    :param wrap: an outermost wrapper under the Monitor (the video recorder)"""
+    :param wrap: an outermost wrapper under the Monitor (the video recorder)
+    :param n_envs: envs side by side (SB3's ``evaluate_policy`` splits the episodes among them
+        and acts for all of them in one forward pass per step)"""
 
     def build() -> gym.Env:
         env = make_env(config.env, evaluation=True,
@@ -164,7 +167,7 @@ def make_eval_env(config: TrainConfig, agent: Agent | None = None,
             env = wrap(env)
         return Monitor(env)
 
-    env = DummyVecEnv([build])
+    env = DummyVecEnv([build] * n_envs)
     env.seed(config.seed + 10_000)
     if config.normalize:
         return GoalVecNormalize(env, clip=config.normalize_clip, training=False)
@@ -224,7 +227,8 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
         model.set_logger(configure(str(path), ["csv", "tensorboard"]))
     else:
         model.set_logger(continued_logger(path, int(ckpt.state["csv_rows"]), ckpt.step))
-    eval_env = make_eval_env(config, agent)
+    eval_envs = min(config.eval_envs, config.eval_episodes)
+    eval_env = make_eval_env(config, agent, n_envs=eval_envs)
 
     def report(step: int, rate: float, seconds: float) -> None:
         if echo:
@@ -243,7 +247,8 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     policy_cb = None
     # the evaluation plans: the policy alone beside it, unless eval_policy_alone is off
     if agent.eval_wrapper is not None and config.eval_policy_alone:
-        policy_cb = PolicyEvalCallback(make_eval_env(config), seed=config.seed + 20_000,
+        policy_cb = PolicyEvalCallback(make_eval_env(config, n_envs=eval_envs),
+                                       seed=config.seed + 20_000,
                                        n_eval_episodes=config.eval_episodes,
                                        eval_freq=config.eval_freq, deterministic=True)
         named["eval_policy"] = policy_cb
