@@ -175,8 +175,8 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
                               "a time, each of its mechanisms beyond the paper removed",
         envs=("PointMaze-M-Far",), algos=_ABLATION_LABELS, algo_sets=_ABLATION_SETS,
         sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
-        budget="10 variants x 3 seeds x 50k steps = 1.5M env steps: about 1.5-2 h (M-Far runs "
-               "of gsrl[route] took 5-7 min each, two at a time)"),
+        budget="10 variants x 3 seeds x 50k steps = 1.5M env steps: about 2.5 h (27 of the 30 "
+               "runs took 2 h 21 min, two at a time, 9-12 min each)"),
     ReproducePreset(
         name="f5", what="App. F.5: exploration, graph nodes and edges at episodes 10/50/100, "
                         "GSRL vs HER (its passive graph)",
