@@ -58,6 +58,7 @@ RANGES: dict[str, tuple[float | None, bool, float | None, bool]] = {
     "gsrl.novelty": (0, False, None, False), "gsrl.go_explore": (0, False, 1, False),
     "gsrl.explored_quantile": (0, False, 1, False), "gsrl.reach_hops": (1, False, None, False),
     "gsrl.target_share": (0, False, 1, False), "gsrl.give_up": (0, False, None, False),
+    "gsrl.depth": (0, False, None, False),
     "gsrl.waypoint_hops": (0, False, None, False),
     "gsrl.eval_waypoint_patience": (0, False, None, False),
     "gsrl.selector_lr": (0, True, None, False), "gsrl.selector_l2": (0, False, None, False),

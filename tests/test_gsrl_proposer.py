@@ -298,6 +298,47 @@ def test_give_up_skips_a_goal_missed_k_times_in_a_row_until_it_is_reached() -> N
     assert proposer.misses == {int(cell(np.array([1.5, 0.5]))): 1}
 
 
+def test_depth_scores_add_weighted_hops_by_hand() -> None:
+    from gsrl.core.groups import depth_scores
+
+    np.testing.assert_allclose(depth_scores(np.array([-1.0, -5.0, 0.0]),
+                                            np.array([2, 10, 0]), 0.5), [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(depth_scores(np.array([-1.0]), np.array([3]), 0.0), [-1.0])
+    with pytest.raises(ValueError, match="depth"):
+        depth_scores(np.array([0.0]), np.array([1]), -1.0)
+    with pytest.raises(ValueError, match="shape"):
+        depth_scores(np.array([0.0, 1.0]), np.array([1]), 1.0)
+
+
+def test_depth_moves_the_goal_from_the_valued_dead_end_to_the_deep_frontier() -> None:
+    """The S-Far trap in one corridor: the fake critic values (2.5, 0.5) most (the cell under
+    the wall, 2 hops from the start (0, 0)); the corridor goes on to (9, 0), 9 hops deep."""
+    def goal(depth: float) -> tuple[list[float], float | None]:
+        feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
+                         TransitionGraph("continuous", max_degree=9), discrete_actions=False)
+        proposer = GSRLProposer(feed, GroupSelector(N_GROUP_FEATURES, seed=0), "uncertain",
+                                1, selector_steps=1, depth=depth)
+        proposer.set_value_function(_value)
+        _walk(feed, [(0.5 + x, 0.5) for x in range(10)])      # cells (0,0) .. (9,0), once
+        feed.start_episode(_reset_obs((0.5, 0.5)))
+        g = proposer.propose(_reset_obs((0.5, 0.5))).tolist()
+        return g, proposer.stats.get("goal/depth")
+
+    # Eq. (4): V = -|x - 2.5| peaks at (2.5, 0.5), no depth logged
+    assert goal(0.0) == ([2.5, 0.5], None)
+    # weight 2: score of cell x = -|x - 2| + 2x: 4 at x = 2, 2x - (x - 2) = x + 2 beyond,
+    # the most at the deepest cell x = 9 (11)
+    assert goal(2.0) == ([9.5, 0.5], 9.0)
+    # weight 0.5: -|x - 2| + x / 2 = 1 at x = 2, 2 - x / 2 beyond (0.5 at x = 3): the value
+    # still wins
+    assert goal(0.5) == ([2.5, 0.5], 2.0)
+    with pytest.raises(ValueError, match="depth"):
+        GSRLProposer(GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
+                               TransitionGraph("continuous", max_degree=9),
+                               discrete_actions=False),
+                     GroupSelector(N_GROUP_FEATURES, seed=0), depth=-0.1)
+
+
 class _Fixed(GoalProposer):
     def __init__(self, goal: np.ndarray) -> None:
         super().__init__()

@@ -210,6 +210,7 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
                                 novelty=g.novelty, last=last, reach=reach,
                                 explored_quantile=g.explored_quantile,
                                 target_share=g.target_share, give_up=g.give_up,
+                                depth=g.depth,
                                 seed=config.seed + 6)
         buffer_class = RelatedHerReplayBuffer
         buffer_kwargs = {"feed": feed, "related_fraction": g.related_fraction,

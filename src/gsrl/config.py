@@ -62,6 +62,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
               "certainty": "degree",
               "novelty": 0.0, "last_candidate": "always", "go_explore": 0.0,
               "reach": "none", "explored_quantile": 1.0, "target_share": 0.0, "give_up": 0,
+              "depth": 0.0,
               "waypoint_hops": 0, "waypoints_to_target": True, "eval_waypoints": False,
               "eval_waypoint_patience": 0},
 }
@@ -150,6 +151,9 @@ class GSRLConfig:
     give_up: int = 3
     """beyond the paper: a goal cell missed this many episodes in a row ranks below every
     other candidate until it is reached again; 0 = never (the paper)"""
+    depth: float = 0.0
+    """beyond the paper: goal score + depth * hops(s_0 -> g), the graph's hop count from the
+    episode's start (deeper along recorded transitions beats straight-line value); 0 = Eq. (4)"""
     waypoint_hops: int = 8
     """beyond the paper: while the behaviour goal is more than this many graph hops ahead, the
     policy is given the cell this many hops ahead on the graph's shortest path to it; 0 = the
@@ -474,6 +478,7 @@ class TrainConfig:
         _check_range("gsrl.explored_quantile", g.explored_quantile, low=0.0, high=1.0)
         _check_range("gsrl.target_share", g.target_share, low=0.0, high=1.0)
         _check_range("gsrl.give_up", g.give_up, low=0)
+        _check_range("gsrl.depth", g.depth, low=0.0)
         _check_range("gsrl.waypoint_hops", g.waypoint_hops, low=0)
         _check_range("gsrl.eval_waypoint_patience", g.eval_waypoint_patience, low=0)
         if g.eval_waypoints and g.waypoint_hops < 1:

@@ -41,6 +41,7 @@ __all__ = [
     "GROUP_FEATURE_NAMES",
     "N_GROUP_FEATURES",
     "best_in_group",
+    "depth_scores",
     "divide_boundary",
     "divide_by_neighbours",
     "divide_by_uncertainty",
@@ -220,6 +221,32 @@ def novelty_scores(values: np.ndarray, visits: np.ndarray, weight: float) -> np.
     if weight < 0 or (n < 0).any():
         raise ValueError("novelty weight and visit counts must be >= 0")
     return v if weight == 0 else v - float(weight) * np.log1p(n)
+
+
+def depth_scores(scores: np.ndarray, hops: np.ndarray, weight: float) -> np.ndarray:
+    """Beyond the paper: a goal score that rewards depth on the graph,
+
+        score(s) = score(s) + weight * hops(s_0 -> s),
+
+    with ``hops`` the BFS hop count from the episode's start cell along recorded transitions
+    (0 where no path is recorded). The critic's ``V(s, g*)`` extrapolates by straight-line
+    distance, so in a maze whose target lies behind a wall (the U-shaped far-goal mazes) the
+    cells just under the wall score best although they are the nearest to the start; the
+    graph's hop count from the start is real path length, so a weight ``w`` makes one hop
+    deeper into the maze worth ``w`` steps of value. ``weight = 0`` is the input unchanged.
+
+    :param scores: candidate scores (``V(s, g*)`` or :func:`novelty_scores`).
+    :param hops: hop counts aligned with the same candidates, ``>= 0``.
+    :param weight: ``>= 0``.
+    :returns: float64 scores aligned with ``scores``.
+    """
+    v = np.asarray(scores, dtype=np.float64)
+    h = np.asarray(hops, dtype=np.float64)
+    if v.shape != h.shape:
+        raise ValueError(f"scores shape {v.shape} != hops shape {h.shape}")
+    if weight < 0 or (h < 0).any():
+        raise ValueError("depth weight and hop counts must be >= 0")
+    return v if weight == 0 else v + float(weight) * h
 
 
 def least_visited(visits: np.ndarray, quantile: float) -> np.ndarray:

@@ -26,7 +26,10 @@ pursues the real target itself instead (``gsrl.target_share``), so the policy pr
 task it is evaluated on as soon as exploration has found it (OMEGA's idea, Pitis et al. 2020,
 on the graph). With ``give_up`` = k > 0, a cell chosen as the behaviour goal and missed k
 episodes in a row ranks below every other candidate until it is reached again
-(``gsrl.give_up``): a goal the policy cannot get to stops being proposed forever.
+(``gsrl.give_up``): a goal the policy cannot get to stops being proposed forever. With
+``depth`` = w > 0 every candidate's score gains ``w * hops(s_0 -> g)``
+(:func:`~gsrl.core.groups.depth_scores`, ``gsrl.depth``): deeper into the maze along recorded
+transitions beats straight-line value.
 
 Both happen in :meth:`GSRLProposer.choose`, called by the env wrapper at ``reset()``, after the
 graph feed has recorded every transition of the finished episode.
@@ -43,6 +46,7 @@ from gsrl.baselines.mega import AdaptiveCutoff
 from gsrl.core.curriculum import HopCutoff
 from gsrl.core.groups import (
     best_in_group,
+    depth_scores,
     divide_boundary,
     group_candidates,
     group_features,
@@ -85,6 +89,8 @@ class GSRLProposer(GoalProposer):
     :param target_share: probability of pursuing the real target itself once its cell is a
         graph node (0 = the paper: always Eq. 4)
     :param give_up: consecutive misses after which a goal cell ranks last (0 = never)
+    :param depth: weight of the graph-depth bonus ``hops(s_0 -> g)`` of the goal score
+        (0 = Eq. 4)
     :param seed: seed of the target-share draws
     """
 
@@ -96,8 +102,11 @@ class GSRLProposer(GoalProposer):
                  last: Literal["always", "boundary"] = "always",
                  reach: AdaptiveCutoff | HopCutoff | None = None,
                  explored_quantile: float = 1.0, target_share: float = 0.0,
-                 give_up: int = 0, seed: int | None = None):
+                 give_up: int = 0, depth: float = 0.0, seed: int | None = None):
         super().__init__()
+        if depth < 0:
+            raise ValueError(f"depth must be >= 0, got {depth}")
+        self.depth = float(depth)
         if give_up < 0:
             raise ValueError(f"give_up must be >= 0, got {give_up}")
         self.give_up = int(give_up)
@@ -184,6 +193,11 @@ class GSRLProposer(GoalProposer):
         features = group_features(groups, graph, values, s_last, start, nodes=nodes)
         selected = self.selector.select(features) if self.n_groups > 1 else 0
         scores = novelty_scores(values, graph.visit_counts(nodes), self.novelty)
+        if self.depth > 0:  # deeper along recorded transitions beats straight-line value
+            hops = graph.bfs_hops(start)
+            depths = np.fromiter((hops.get(c, 0) for c in nodes.tolist()), dtype=np.float64,
+                                 count=nodes.size)
+            scores = depth_scores(scores, depths, self.depth)
         if self.reach is not None and (self.value_fn is not None
                                        or isinstance(self.reach, HopCutoff)):
             v0 = self.reach_values(nodes, observation)
@@ -211,6 +225,8 @@ class GSRLProposer(GoalProposer):
         self.snapshot = EpisodeSnapshot(start, boundary, groups, features, selected, target)
         self.stats.update({"goal/group": float(selected), "goal/epsilon": self.selector.epsilon,
                            "goal/value": float(values[np.searchsorted(nodes, goal_cell)])})
+        if self.depth > 0:
+            self.stats["goal/depth"] = float(depths[np.searchsorted(nodes, goal_cell)])
         if self.target_share > 0 and self.pursue_target(target):
             self._chose = False  # not a curriculum goal: its outcome does not move the cutoff
             return target.copy()
