@@ -298,18 +298,6 @@ def test_give_up_skips_a_goal_missed_k_times_in_a_row_until_it_is_reached() -> N
     assert proposer.misses == {int(cell(np.array([1.5, 0.5]))): 1}
 
 
-def test_depth_scores_add_weighted_hops_by_hand() -> None:
-    from gsrl.core.groups import depth_scores
-
-    np.testing.assert_allclose(depth_scores(np.array([-1.0, -5.0, 0.0]),
-                                            np.array([2, 10, 0]), 0.5), [0.0, 0.0, 0.0])
-    np.testing.assert_array_equal(depth_scores(np.array([-1.0]), np.array([3]), 0.0), [-1.0])
-    with pytest.raises(ValueError, match="depth"):
-        depth_scores(np.array([0.0]), np.array([1]), -1.0)
-    with pytest.raises(ValueError, match="shape"):
-        depth_scores(np.array([0.0, 1.0]), np.array([1]), 1.0)
-
-
 def test_depth_moves_the_goal_from_the_valued_dead_end_to_the_deep_frontier() -> None:
     """The S-Far trap in one corridor: the fake critic values (2.5, 0.5) most (the cell under
     the wall, 2 hops from the start (0, 0)); the corridor goes on to (9, 0), 9 hops deep."""

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gsrl.core.graph import TransitionGraph
-from gsrl.core.groups import best_in_group, novelty_scores
+from gsrl.core.groups import best_in_group, depth_scores, novelty_scores
 
 
 def _gt(size: int = 9) -> TransitionGraph:
@@ -139,3 +139,13 @@ def test_hop_cutoff_by_hand() -> None:
     assert c.radius == 2
     with pytest.raises(ValueError):
         HopCutoff(factor=1.0)
+
+
+def test_depth_scores_add_weighted_hops_by_hand() -> None:
+    np.testing.assert_allclose(depth_scores(np.array([-1.0, -5.0, 0.0]),
+                                            np.array([2, 10, 0]), 0.5), [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(depth_scores(np.array([-1.0]), np.array([3]), 0.0), [-1.0])
+    with pytest.raises(ValueError, match="depth"):
+        depth_scores(np.array([0.0]), np.array([1]), -1.0)
+    with pytest.raises(ValueError, match="shape"):
+        depth_scores(np.array([0.0, 1.0]), np.array([1]), 1.0)

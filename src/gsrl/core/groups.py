@@ -214,13 +214,20 @@ def novelty_scores(values: np.ndarray, visits: np.ndarray, weight: float) -> np.
     :param weight: ``>= 0``.
     :returns: float64 scores aligned with ``values`` (non-finite values stay non-finite).
     """
-    v = np.asarray(values, dtype=np.float64)
-    n = np.asarray(visits, dtype=np.float64)
-    if v.shape != n.shape:
-        raise ValueError(f"values shape {v.shape} != visits shape {n.shape}")
-    if weight < 0 or (n < 0).any():
-        raise ValueError("novelty weight and visit counts must be >= 0")
+    v, n = _weighted_term(values, visits, weight, "novelty weight and visit counts")
     return v if weight == 0 else v - float(weight) * np.log1p(n)
+
+
+def _weighted_term(scores: np.ndarray, term: np.ndarray, weight: float,
+                   what: str) -> tuple[np.ndarray, np.ndarray]:
+    """``scores`` and ``term`` as aligned float64 arrays; ``weight`` and ``term`` must be >= 0."""
+    v = np.asarray(scores, dtype=np.float64)
+    t = np.asarray(term, dtype=np.float64)
+    if v.shape != t.shape:
+        raise ValueError(f"scores shape {v.shape} != shape {t.shape} of the {what.split()[-1]}")
+    if weight < 0 or (t < 0).any():
+        raise ValueError(f"{what} must be >= 0")
+    return v, t
 
 
 def depth_scores(scores: np.ndarray, hops: np.ndarray, weight: float) -> np.ndarray:
@@ -240,12 +247,7 @@ def depth_scores(scores: np.ndarray, hops: np.ndarray, weight: float) -> np.ndar
     :param weight: ``>= 0``.
     :returns: float64 scores aligned with ``scores``.
     """
-    v = np.asarray(scores, dtype=np.float64)
-    h = np.asarray(hops, dtype=np.float64)
-    if v.shape != h.shape:
-        raise ValueError(f"scores shape {v.shape} != hops shape {h.shape}")
-    if weight < 0 or (h < 0).any():
-        raise ValueError("depth weight and hop counts must be >= 0")
+    v, h = _weighted_term(scores, hops, weight, "depth weight and hop counts")
     return v if weight == 0 else v + float(weight) * h
 
 
