@@ -159,12 +159,18 @@ def test_eval_policy_alone_false_evaluates_once(tmp_path: Path) -> None:
     assert all(r.get("eval_policy/success_rate", "") == "" for r in rows)
 
 
-def test_the_route_variant_is_the_default() -> None:
-    """VARIANTS["route"] names the dataclass defaults; the two must not drift apart."""
-    default, route = build_config(None, []).gsrl, build_config(None, ["gsrl.variant=route"]).gsrl
+def test_the_deep_variant_is_the_default() -> None:
+    """VARIANTS["deep"] names the dataclass defaults; the two must not drift apart. "route",
+    the default before it, differs in the goal score and the curriculum only."""
+    default, deep = build_config(None, []).gsrl, build_config(None, ["gsrl.variant=deep"]).gsrl
+    deep.variant = default.variant
+    assert deep == default
+    route = build_config(None, ["gsrl.variant=route"]).gsrl
     route.variant = default.variant
-    assert route == default
+    assert {k for k, v in vars(route).items() if vars(default)[k] != v} == {"reach", "depth"}
+    assert (route.reach, route.depth) == ("hops", 0.0)
     assert build_config(None, ["gsrl.variant=frontier"]).gsrl.waypoint_hops == 0
+    assert build_config(None, ["gsrl.variant=frontier"]).gsrl.reach == "hops"
 
 
 def test_batched_evaluation_plays_the_same_episodes_as_one_env_per_episode(

@@ -42,21 +42,27 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "DISCRETE30": {"bins": 30},
     "ALL": {"related_fraction": 0.0},
     "RELATED": {"related_fraction": 1.0},
-    # beyond the paper (issue 11). The default is the route along the graph: waypoints on
-    # exploration episodes, the real target on half the episodes once reached, and test-time
-    # planning on the graph that drops a waypoint not reached in 25 steps. "route" names it.
+    # beyond the paper (issue 11). The default is the deep route: the route along the graph
+    # (below) with goals scored by their depth on the graph (+1 per hop from the start) and no
+    # hop curriculum. "deep" names it.
+    "deep": {"target_share": 0.5, "give_up": 3, "waypoint_hops": 8,
+             "waypoints_to_target": False, "eval_waypoints": True,
+             "eval_waypoint_patience": 25, "reach": "none", "depth": 1.0},
+    # the default before the deep route: the route along the graph (waypoints on exploration
+    # episodes, the real target on half the episodes once reached, test-time planning on the
+    # graph that drops a waypoint not reached in 25 steps) with the hop curriculum
     "route": {"target_share": 0.5, "give_up": 3, "waypoint_hops": 8,
               "waypoints_to_target": False, "eval_waypoints": True,
-              "eval_waypoint_patience": 25},
+              "eval_waypoint_patience": 25, "reach": "hops", "depth": 0.0},
     # the route's first form: waypoints on every episode, no test-time planning
     "waypoints": {"target_share": 0.5, "give_up": 3, "waypoint_hops": 8,
                   "waypoints_to_target": True, "eval_waypoints": False,
-                  "eval_waypoint_patience": 0},
+                  "eval_waypoint_patience": 0, "reach": "hops", "depth": 0.0},
     # the default before the route (issue 11's frontier fixes only: certainty, s_last, go-explore,
     # the hop cutoff, uniform replay), as measured in docs/results/issue11_hard and _easy
     "frontier": {"target_share": 0.0, "give_up": 0, "waypoint_hops": 0,
                  "waypoints_to_target": True, "eval_waypoints": False,
-                 "eval_waypoint_patience": 0},
+                 "eval_waypoint_patience": 0, "reach": "hops", "depth": 0.0},
     # the paper's algorithm (Sec. 3 as DESIGN.md reads it): every beyond-the-paper key off
     "paper": {"group_mode": "uncertain", "n_groups": 3, "related_fraction": 1.0,
               "certainty": "degree",
@@ -89,9 +95,10 @@ class GSRLConfig:
     variant: str = "UNCERT3"
     """ablation preset (sets the keys below unless given explicitly): NOGroup, UNCERT2,
     UNCERT3, UNCERT4, NEIGH3, DISCRETE10, DISCRETE20, DISCRETE30, ALL, RELATED; paper = the
-    paper's algorithm, every beyond-the-paper key below at its paper value; route = the
-    default; waypoints = the route without test-time planning; frontier = the default before
-    the route (no waypoints, no target episodes)"""
+    paper's algorithm, every beyond-the-paper key below at its paper value; deep = the
+    default; route = the default before it (the hop curriculum, no depth score); waypoints =
+    the route without test-time planning; frontier = the default before the route (no
+    waypoints, no target episodes)"""
     bins: int = 20
     """K: uniform bins per goal dimension of the discretiser (F.3: 20)"""
     group_mode: str = "uncertain"
@@ -135,7 +142,7 @@ class GSRLConfig:
     go_explore: float = 0.1
     """beyond the paper: extra random-action probability per step at the reached behaviour
     goal (MEGA's go-explore: 0.1); 0 = the paper"""
-    reach: str = "hops"
+    reach: str = "none"
     """beyond the paper: goal candidates only where reachable from the start, the cutoff
     following success on behaviour goals: none (the paper); value (V(s_0, g) >= MEGA's
     adaptive cutoff, its mega.initial_cutoff / cutoff_low / cutoff_high / cutoff_window); hops
@@ -151,7 +158,7 @@ class GSRLConfig:
     give_up: int = 3
     """beyond the paper: a goal cell missed this many episodes in a row ranks below every
     other candidate until it is reached again; 0 = never (the paper)"""
-    depth: float = 0.0
+    depth: float = 1.0
     """beyond the paper: goal score + depth * hops(s_0 -> g), the graph's hop count from the
     episode's start (deeper along recorded transitions beats straight-line value); 0 = Eq. (4)"""
     waypoint_hops: int = 8

@@ -84,7 +84,7 @@ def _robotic(name: str, what: str, env: str, budget: str) -> ReproducePreset:
 _ANT_BUDGET = "~12 min (estimated from the measured AntMaze rates)"
 _FETCH_BUDGET = "~14 min (FetchPush measured 8 ms per env step with evaluations, 2 runs at a time)"
 
-HARD_BUDGET = ("7 algos x 2 envs x 3 seeds x 50k steps = 2.1M env steps: about 2-2.5 h "
+HARD_BUDGET = ("8 algos x 2 envs x 3 seeds x 50k steps = 2.4M env steps: about 2.5-3 h "
                "(measured rates in docs/results/issue11_hard)")
 
 _GROUPS = ("NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3")
@@ -161,18 +161,21 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         budget="2 variants x 5 seeds x 30k steps = 300k env steps: 12-18 min"),
     ReproducePreset(
         name="hard", what="Hard exploration (issue 11): far-goal S and M mazes, where HER "
-                          "alone does not find the target; GSRL (the route along the graph), "
-                          "its form before the route, the paper's GSRL, HER and the baselines",
+                          "alone does not find the target; GSRL (the deep route along the "
+                          "graph), its two earlier forms, the paper's GSRL, HER and the "
+                          "baselines",
         envs=("PointMaze-S-Far", "PointMaze-M-Far"),
-        algos=("gsrl", "gsrl[frontier]", "gsrl[paper]", "her", "mega", "map", "cher"),
+        algos=("gsrl", "gsrl[route]", "gsrl[frontier]", "gsrl[paper]", "her", "mega", "map",
+               "cher"),
         sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
         budget=HARD_BUDGET,
         notes=("HER reaches 0.0 at every evaluation of 100k steps on PointMaze-S-Far (seeds 0 "
                "and 1); the README's table is the gsrl/her/map/mega/cher part of this sweep "
                "(gsrl and her with 5 seeds: docs/results/issue11_route25)",)),
     ReproducePreset(
-        name="ablation", what="Issue 11's ablation on PointMaze-M-Far: gsrl[route] and, one at "
-                              "a time, each of its mechanisms beyond the paper removed",
+        name="ablation", what="Issue 11's ablation on PointMaze-M-Far: gsrl[route] (the default "
+                              "before the deep route) and, one at a time, each of its "
+                              "mechanisms beyond the paper removed",
         envs=("PointMaze-M-Far",), algos=_ABLATION_LABELS, algo_sets=_ABLATION_SETS,
         sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
         budget="10 variants x 3 seeds x 50k steps = 1.5M env steps: about 2.5 h (27 of the 30 "
