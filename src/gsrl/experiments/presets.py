@@ -170,8 +170,9 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
         budget=HARD_BUDGET,
         notes=("HER reaches 0.0 at every evaluation of 100k steps on PointMaze-S-Far (seeds 0 "
-               "and 1); the README's table is the gsrl/her/map/mega/cher part of this sweep "
-               "(gsrl and her with 5 seeds: docs/results/issue11_route25)",)),
+               "and 1); the README's table is the gsrl/gsrl[route]/her/map/mega/cher part of "
+               "this sweep (gsrl with 5 seeds: docs/results/issue11_depth; gsrl[route] and her: "
+               "issue11_route25)",)),
     ReproducePreset(
         name="ablation", what="Issue 11's ablation on PointMaze-M-Far: gsrl[route] (the default "
                               "before the deep route) and, one at a time, each of its "
