@@ -194,6 +194,41 @@ def test_resolve_config_reports_unknown_envs_in_one_line() -> None:
         resolve_config(spec)
 
 
+def test_a_checkpointed_run_of_another_configuration_stops_the_sweep_and_is_kept(
+        tmp_path: Path, backend: FakeBackend) -> None:
+    """Re-planning a sweep whose defaults changed (a newer gsrl) must not delete the training
+    an unfinished run has checkpointed: the sweep stops before anything runs."""
+    out = tmp_path / "sweep"
+    _compare(out, algos=("her",), seeds=1)
+    run = out / "runs" / "PointMaze-U__her__0"
+    (run / "summary.json").unlink()
+    (run / "checkpoints" / "step_0000000400").mkdir(parents=True)
+    backend.jobs.clear()
+    with pytest.raises(ConfigError, match=r"unfinished run\(s\).*checkpoint of a different "
+                                          r"configuration.*gamma: 0.98 -> 0.9"):
+        _compare(out, algos=("her",), seeds=1, sets=["gamma=0.9"])
+    assert backend.jobs == [] and (run / "checkpoints" / "step_0000000400").is_dir()
+    _compare(out, algos=("her",), seeds=1)            # the recorded configuration resumes it
+    assert [(j.name, j.resume) for j in backend.jobs] == [("PointMaze-U__her__0", True)]
+
+
+def test_a_run_stopped_by_a_signal_is_unfinished_not_failed(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from gsrl.train import RunStopped
+
+    def stopped(*args: object, **kwargs: object) -> None:
+        raise RunStopped("stopped by SIGTERM at step 400; checkpoint step_0000000400 written",
+                         exit_code=128 + 15)
+
+    monkeypatch.setattr("gsrl.train.train", stopped)
+    job = RunJob("x", str(tmp_path / "x"), {"env": "PointMaze-U", "algo": "her", "steps": 500})
+    outcome = run_job(job)
+    assert (outcome.status, outcome.signal) == ("failed", 15)
+    assert not (tmp_path / "x" / "error.txt").exists()   # so the next sweep resumes it
+    log = (tmp_path / "x" / "train.log").read_text()
+    assert "run stopped: RunStopped: stopped by SIGTERM" in log
+
+
 def test_run_job_records_a_failing_run_instead_of_raising(tmp_path: Path) -> None:
     job = RunJob("x", str(tmp_path / "x"), {"env": "PointMaze-U", "algo": "her",
                                               "steps": -5})

@@ -130,9 +130,12 @@ def run_job(job: RunJob, on_checkpoint: Callable[[Path], None] | None = None) ->
 
             message = one_line_error(exc)
             details = traceback.format_exc()
-            log.write(f"gsrl: run failed: {message}\n{details}")
-            write_error(path, message, details)
             code = exc.exit_code if isinstance(exc, RunStopped) else 0
+            if code > 128:   # SIGINT/SIGTERM after its checkpoint: unfinished, not failed,
+                log.write(f"gsrl: run stopped: {message}\n")   # so the sweep resumes it
+            else:
+                log.write(f"gsrl: run failed: {message}\n{details}")
+                write_error(path, message, details)
             return RunOutcome(job.name, "failed", time.perf_counter() - start, error=message,
                               signal=code - 128 if code > 128 else None)
 

@@ -16,9 +16,10 @@ Sweep directory::
 (finished) and re-runs the others: an unfinished run (a directory without either, e.g. after
 Ctrl-C or a crash) that has a checkpoint of the planned configuration continues from it (local
 backend; see :mod:`gsrl.run_state`); a failed run (``error.txt``) or an unfinished one without
-a usable checkpoint is deleted and started afresh. A finished run whose recorded configuration
-differs from the planned one stops the sweep before anything runs (use another ``--out`` or
-delete that run).
+a checkpoint is deleted and started afresh (a run stopped by SIGINT/SIGTERM after writing its
+checkpoint is unfinished, not failed). A finished run, or an unfinished one with a checkpoint,
+whose recorded configuration differs from the planned one stops the sweep before anything runs
+(use another ``--out``, set the differing keys back, or delete that run).
 
 **Ray with ``--storage``** (:mod:`gsrl.experiments.storage`). The runs live in the storage
 location, ``DIR/runs/<run>/`` gets a copy of each ended run without its checkpoints. The
@@ -146,6 +147,34 @@ def finished_runs(specs: Sequence[RunSpec], resolved: dict[str, dict[str, Any] |
                           f"different configuration, e.g. {conflicts[0]}; use another --out "
                           "or delete those run directories")
     return finished
+
+
+def check_checkpointed_runs(specs: Sequence[RunSpec],
+                            resolved: dict[str, dict[str, Any] | None], runs_root: Path) -> None:
+    """The resume rule's guard for unfinished runs: one that has a checkpoint but recorded a
+    different configuration than planned would be deleted and started afresh, losing its
+    training; stop the sweep instead (e.g. a default changed between two gsrl versions).
+
+    :raises ConfigError: naming the first such run and its differing keys
+    """
+    from gsrl.sb3.checkpoint import list_checkpoints
+
+    conflicts = []
+    for spec in specs:
+        run_dir, planned = runs_root / spec.name, resolved[spec.name]
+        record = run_dir / "spec.json"
+        if planned is None or run_status(run_dir) != "unfinished" or not record.is_file() \
+                or not list_checkpoints(run_dir):
+            continue
+        diffs = config_differences(json.loads(record.read_text()).get("config") or {},
+                                   planned)
+        if diffs:
+            conflicts.append(f"{spec.name} ({'; '.join(diffs[:3])})")
+    if conflicts:
+        raise ConfigError(f"{len(conflicts)} unfinished run(s) in {str(runs_root)!r} have a "
+                          f"checkpoint of a different configuration, e.g. {conflicts[0]}; set "
+                          "those keys to the recorded values to resume, use another --out, or "
+                          "delete those run directories")
 
 
 def _resumable(run_dir: Path, planned: dict[str, Any]) -> bool:
@@ -295,6 +324,8 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
 
     result = SweepResult(out=root, total=len(specs),
                          skipped=finished_runs(specs, resolved, runs_root))
+    if backend == "local":
+        check_checkpointed_runs(specs, resolved, runs_root)
     store = open_storage(storage) if storage is not None else None
     from_store: list[str] = []
     resumable_in_store: list[str] = []
