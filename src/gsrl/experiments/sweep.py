@@ -121,6 +121,27 @@ def config_differences(recorded: dict[str, Any], planned: dict[str, Any]) -> lis
     return diffs
 
 
+def _recorded_differences(run_dir: Path, planned: dict[str, Any] | None) -> list[str] | None:
+    """:func:`config_differences` between the configuration ``run_dir/spec.json`` recorded and
+    ``planned``; ``None`` when there is nothing to compare (no record, or no plan)."""
+    record = run_dir / "spec.json"
+    if planned is None or not record.is_file():
+        return None
+    return config_differences(json.loads(record.read_text()).get("config") or {}, planned)
+
+
+def _conflicts(names: Sequence[str], resolved: dict[str, dict[str, Any] | None],
+               runs_root: Path) -> list[str]:
+    """``"name (key: old -> new; ...)"`` for each of these runs recorded with another
+    configuration than planned."""
+    out = []
+    for name in names:
+        diffs = _recorded_differences(runs_root / name, resolved[name])
+        if diffs:
+            out.append(f"{name} ({'; '.join(diffs[:3])})")
+    return out
+
+
 def finished_runs(specs: Sequence[RunSpec], resolved: dict[str, dict[str, Any] | None],
                   runs_root: Path) -> list[str]:
     """The resume rule's first half: names of the planned runs that finished already.
@@ -130,18 +151,8 @@ def finished_runs(specs: Sequence[RunSpec], resolved: dict[str, dict[str, Any] |
     :param runs_root: ``DIR/runs``
     :raises ConfigError: a finished run recorded a different configuration than planned
     """
-    finished, conflicts = [], []
-    for spec in specs:
-        run_dir = runs_root / spec.name
-        if run_status(run_dir) != "finished":
-            continue
-        finished.append(spec.name)
-        record, planned = run_dir / "spec.json", resolved[spec.name]
-        if planned is not None and record.is_file():
-            recorded = json.loads(record.read_text()).get("config") or {}
-            diffs = config_differences(recorded, planned)
-            if diffs:
-                conflicts.append(f"{spec.name} ({'; '.join(diffs[:3])})")
+    finished = [s.name for s in specs if run_status(runs_root / s.name) == "finished"]
+    conflicts = _conflicts(finished, resolved, runs_root)
     if conflicts:
         raise ConfigError(f"{len(conflicts)} finished run(s) in {str(runs_root)!r} ran a "
                           f"different configuration, e.g. {conflicts[0]}; use another --out "
@@ -159,17 +170,9 @@ def check_checkpointed_runs(specs: Sequence[RunSpec],
     """
     from gsrl.sb3.checkpoint import list_checkpoints
 
-    conflicts = []
-    for spec in specs:
-        run_dir, planned = runs_root / spec.name, resolved[spec.name]
-        record = run_dir / "spec.json"
-        if planned is None or run_status(run_dir) != "unfinished" or not record.is_file() \
-                or not list_checkpoints(run_dir):
-            continue
-        diffs = config_differences(json.loads(record.read_text()).get("config") or {},
-                                   planned)
-        if diffs:
-            conflicts.append(f"{spec.name} ({'; '.join(diffs[:3])})")
+    checkpointed = [s.name for s in specs if run_status(runs_root / s.name) == "unfinished"
+                    and list_checkpoints(runs_root / s.name)]
+    conflicts = _conflicts(checkpointed, resolved, runs_root)
     if conflicts:
         raise ConfigError(f"{len(conflicts)} unfinished run(s) in {str(runs_root)!r} have a "
                           f"checkpoint of a different configuration, e.g. {conflicts[0]}; set "
@@ -182,12 +185,9 @@ def _resumable(run_dir: Path, planned: dict[str, Any]) -> bool:
     configuration."""
     from gsrl.sb3.checkpoint import list_checkpoints
 
-    record = run_dir / "spec.json"
-    if run_status(run_dir) == "finished" or (run_dir / "error.txt").exists() \
-            or not record.is_file() or not list_checkpoints(run_dir):
+    if run_status(run_dir) != "unfinished" or not list_checkpoints(run_dir):
         return False
-    recorded = json.loads(record.read_text()).get("config") or {}
-    return not config_differences(recorded, planned)
+    return _recorded_differences(run_dir, planned) == []
 
 
 def stored_runs(specs: Sequence[RunSpec], resolved: dict[str, dict[str, Any] | None],
