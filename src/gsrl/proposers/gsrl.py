@@ -148,13 +148,16 @@ class GSRLProposer(GoalProposer):
         goals = np.repeat(np.asarray(goal, dtype=np.float64)[None, :], nodes.size, axis=0)
         return np.asarray(self.value_fn(obs, ag, goals), dtype=np.float64)
 
-    def reach_values(self, nodes: np.ndarray, observation: dict[str, np.ndarray]) -> np.ndarray:
+    def reach_values(self, nodes: np.ndarray, observation: dict[str, np.ndarray],
+                     hops: dict[int, int] | None = None) -> np.ndarray:
         """How reachable each node is from the episode's start: ``-hops(s_0 -> node)`` along
-        the graph with a :class:`HopCutoff` (-1e6 when no path), else ``V(s_0, g)`` for the
-        node's representative goal ``g`` (one batched pass; 0 before the model exists)."""
+        the graph with a :class:`HopCutoff` (-1e6 when no path; ``hops``: the start's BFS if
+        already computed), else ``V(s_0, g)`` for the node's representative goal ``g`` (one
+        batched pass; 0 before the model exists)."""
         if isinstance(self.reach, HopCutoff):
             start = self.feed.start_cell
-            hops = self.feed.graph.bfs_hops(start) if start is not None else {}
+            if hops is None:
+                hops = self.feed.graph.bfs_hops(start) if start is not None else {}
             return -np.fromiter((hops.get(c, 1e6) for c in nodes.tolist()), dtype=np.float64,
                                 count=nodes.size)
         if self.value_fn is None or nodes.size == 0:
@@ -193,6 +196,7 @@ class GSRLProposer(GoalProposer):
         features = group_features(groups, graph, values, s_last, start, nodes=nodes)
         selected = self.selector.select(features) if self.n_groups > 1 else 0
         scores = novelty_scores(values, graph.visit_counts(nodes), self.novelty)
+        hops: dict[int, int] | None = None
         if self.depth > 0:  # deeper along recorded transitions beats straight-line value
             hops = graph.bfs_hops(start)
             depths = np.fromiter((hops.get(c, 0) for c in nodes.tolist()), dtype=np.float64,
@@ -200,7 +204,7 @@ class GSRLProposer(GoalProposer):
             scores = depth_scores(scores, depths, self.depth)
         if self.reach is not None and (self.value_fn is not None
                                        or isinstance(self.reach, HopCutoff)):
-            v0 = self.reach_values(nodes, observation)
+            v0 = self.reach_values(nodes, observation, hops)
             cutoff = self.reach.update(float(v0.min()))
             reachable = v0 >= cutoff
             # unreachable candidates rank below every reachable one, by reachability
