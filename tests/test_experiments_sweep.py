@@ -318,25 +318,53 @@ def test_every_reproduce_preset_plans_valid_runs(name: str) -> None:
                 assert config["gsrl"]["variant"] == spec.algo.split("[")[1].rstrip("]")
 
 
-def test_the_ablation_preset_removes_one_mechanism_per_label() -> None:
-    """Issue 11: each gsrl[route-X] run differs from gsrl[route]'s in X's keys only."""
+_MECHANISM_KEYS = {"waypoints": {"waypoint_hops", "eval_waypoints"}, "target": {"target_share"},
+                   "give_up": {"give_up"}, "uniform_replay": {"related_fraction"},
+                   "go_explore": {"go_explore"}, "boundary_s_last": {"last_candidate"},
+                   "good_turing": {"certainty"}}
+
+
+@pytest.mark.parametrize("name,base,variant,extra", [
+    ("ablation", "gsrl", "deep",  # plain gsrl: the defaults, which the deep variant names
+     {"gsrl[deep-depth]": {"depth"}}),
+    ("ablation-route", "gsrl[route]", "route",
+     {"gsrl[route+waypoints_to_target]": {"waypoints_to_target"},
+      "gsrl[route-hops]": {"reach"}})])
+def test_the_ablation_presets_remove_one_mechanism_per_label(
+        name: str, base: str, variant: str, extra: dict[str, set[str]]) -> None:
+    """Issue 11: each row's run differs from the base run's in that row's keys only."""
     from gsrl.experiments.presets import REPRODUCE
 
-    preset = REPRODUCE["ablation"]
+    preset = REPRODUCE[name]
     per_algo = parse_algo_sets(list(preset.algo_sets), list(preset.algos))
     configs = {spec.algo: resolve_config(spec)["gsrl"] for spec in plan_runs(
         preset.envs, preset.algos, [0], preset.steps, list(preset.sets), per_algo)}
-    route = configs.pop("gsrl[route]")
-    assert route["variant"] == "route" and route["waypoint_hops"] == 8
-    changed = {label: {k for k in route if cfg[k] != route[k]} for label, cfg in configs.items()}
-    assert changed == {
-        "gsrl[route-waypoints]": {"waypoint_hops", "eval_waypoints"},
-        "gsrl[route-target]": {"target_share"}, "gsrl[route-give_up]": {"give_up"},
-        "gsrl[route+waypoints_to_target]": {"waypoints_to_target"},
-        "gsrl[route-uniform_replay]": {"related_fraction"}, "gsrl[route-hops]": {"reach"},
-        "gsrl[route-go_explore]": {"go_explore"},
-        "gsrl[route-boundary_s_last]": {"last_candidate"},
-        "gsrl[route-good_turing]": {"certainty"}}
+    reference = configs.pop(base)
+    assert reference["waypoint_hops"] == 8
+    assert reference["variant"] == (variant if "[" in base else "UNCERT3")
+    changed = {label: {k for k in reference if k != "variant" and cfg[k] != reference[k]}
+               for label, cfg in configs.items()}
+    assert changed == {**{f"gsrl[{variant}-{m}]": keys for m, keys in _MECHANISM_KEYS.items()},
+                       **extra}
+
+
+def test_the_deep_ablation_reuses_the_route_runs_where_they_coincide() -> None:
+    """gsrl[deep-depth] is gsrl[route-hops], key for key apart from the variant's name (so
+    their runs are the same, seed for seed), and the default differs from gsrl[route]."""
+    from gsrl.experiments.presets import REPRODUCE
+
+    def configs(name: str) -> dict[str, dict]:
+        preset = REPRODUCE[name]
+        per_algo = parse_algo_sets(list(preset.algo_sets), list(preset.algos))
+        return {spec.algo: {k: v for k, v in resolve_config(spec)["gsrl"].items()
+                            if k != "variant"}
+                for spec in plan_runs(preset.envs, preset.algos, [0], preset.steps,
+                                      list(preset.sets), per_algo)}
+
+    deep, route = configs("ablation"), configs("ablation-route")
+    assert deep["gsrl[deep-depth]"] == route["gsrl[route-hops]"]
+    assert {k for k in deep["gsrl"] if deep["gsrl"][k] != route["gsrl[route]"][k]} == {
+        "reach", "depth"}
 
 
 def test_reproduce_leaves_out_missing_algorithms_and_runs_the_rest(

@@ -302,7 +302,8 @@ def compare(
 @app.command()
 def reproduce(
     name: Annotated[str | None, typer.Argument(
-        help="experiment: fig6a-h, table1, related, f5, hard, ablation (--list)")] = None,
+        help="experiment: fig6a-h, table1, related, f5, hard, ablation, ablation-route "
+             "(--list)")] = None,
     full: Annotated[bool, typer.Option(help="the paper's budgets and 10 seeds")] = False,
     out: Annotated[Path | None, typer.Option(help="sweep directory (default: "
                                              "runs/reproduce/NAME[-full])")] = None,

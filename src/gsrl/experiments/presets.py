@@ -97,22 +97,40 @@ def _variants(names: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]
     return labels, tuple(f"gsrl[{n}]:gsrl.variant={n}" for n in names)
 
 
-# issue 11's ablation: gsrl[route] with one mechanism beyond the paper removed at a time
-# (test-time planning needs no runs of its own: every planning run also logs its policy alone)
-_ROUTE_ABLATION: dict[str, tuple[str, ...]] = {
-    "route-waypoints": ("gsrl.waypoint_hops=0", "gsrl.eval_waypoints=false"),
-    "route-target": ("gsrl.target_share=0",),
-    "route-give_up": ("gsrl.give_up=0",),
-    "route+waypoints_to_target": ("gsrl.waypoints_to_target=true",),
-    "route-uniform_replay": ("gsrl.related_fraction=1",),
-    "route-hops": ("gsrl.reach=none",),
-    "route-go_explore": ("gsrl.go_explore=0",),
-    "route-boundary_s_last": ("gsrl.last_candidate=always",),
-    "route-good_turing": ("gsrl.certainty=degree",),
+# issue 11's ablations: one mechanism beyond the paper removed (or, "+", added) at a time,
+# from the default (the deep route) and from the route before it (test-time planning needs no
+# runs of its own: every planning run also logs its policy alone)
+_MECHANISMS: dict[str, tuple[str, ...]] = {
+    "waypoints": ("gsrl.waypoint_hops=0", "gsrl.eval_waypoints=false"),
+    "target": ("gsrl.target_share=0",),
+    "give_up": ("gsrl.give_up=0",),
+    "uniform_replay": ("gsrl.related_fraction=1",),
+    "go_explore": ("gsrl.go_explore=0",),
+    "boundary_s_last": ("gsrl.last_candidate=always",),
+    "good_turing": ("gsrl.certainty=degree",),
 }
-_ABLATION_LABELS = ("gsrl[route]", *(f"gsrl[{tag}]" for tag in _ROUTE_ABLATION))
-_ABLATION_SETS = tuple(f"gsrl[{tag}]:{kv}" for tag, sets in _ROUTE_ABLATION.items()
-                       for kv in ("gsrl.variant=route", *sets))
+_DEEP_ABLATION: dict[str, tuple[str, ...]] = {
+    "deep-depth": ("gsrl.depth=0",),
+    **{f"deep-{name}": sets for name, sets in _MECHANISMS.items()}}
+_ROUTE_ABLATION: dict[str, tuple[str, ...]] = {
+    **{f"route-{name}": sets for name, sets in _MECHANISMS.items()},
+    "route+waypoints_to_target": ("gsrl.waypoints_to_target=true",),
+    "route-hops": ("gsrl.reach=none",)}
+
+
+def _ablation(base: str, variant: str, rows: dict[str, tuple[str, ...]]
+              ) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Labels and ``LABEL:key=value`` overrides of an ablation: the base label, then one label
+    per row, each naming its ``gsrl.variant`` explicitly (so a later change of the default
+    does not change what a row measures)."""
+    labels = (base, *(f"gsrl[{tag}]" for tag in rows))
+    sets = tuple(f"gsrl[{tag}]:{kv}" for tag, row in rows.items()
+                 for kv in (f"gsrl.variant={variant}", *row))
+    return labels, sets
+
+
+_ABLATION_LABELS, _ABLATION_SETS = _ablation("gsrl", "deep", _DEEP_ABLATION)
+_ROUTE_ABLATION_LABELS, _ROUTE_ABLATION_SETS = _ablation("gsrl[route]", "route", _ROUTE_ABLATION)
 
 _GROUP_LABELS, _GROUP_SETS = _variants(_GROUPS)
 _DISCRETE_LABELS, _DISCRETE_SETS = _variants(_DISCRETE)
@@ -174,11 +192,23 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
                "this sweep (gsrl with 5 seeds: docs/results/issue11_depth; gsrl[route] and her: "
                "issue11_route25)",)),
     ReproducePreset(
-        name="ablation", what="Issue 11's ablation on PointMaze-M-Far: gsrl[route] (the default "
-                              "before the deep route) and, one at a time, each of its "
-                              "mechanisms beyond the paper removed",
+        name="ablation", what="Issue 11's ablation on PointMaze-M-Far: the default gsrl (the "
+                              "deep route) and, one at a time, each of its mechanisms beyond "
+                              "the paper removed",
         envs=("PointMaze-M-Far",), algos=_ABLATION_LABELS, algo_sets=_ABLATION_SETS,
         sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
+        budget="9 variants x 3 seeds x 50k steps = 1.35M env steps: about 2-2.5 h (9-12 min "
+               "per run, two at a time)",
+        notes=("gsrl[deep-depth] is gsrl[route-hops] key for key (the deep variant is the "
+               "route with reach=none and depth=1), so those runs serve both ablations: "
+               "docs/results/issue11_ablation_deep",)),
+    ReproducePreset(
+        name="ablation-route", what="Issue 11's ablation of gsrl[route] (the default before "
+                                    "the deep route) on PointMaze-M-Far, one mechanism "
+                                    "removed at a time",
+        envs=("PointMaze-M-Far",), algos=_ROUTE_ABLATION_LABELS,
+        algo_sets=_ROUTE_ABLATION_SETS, sets=("eval_freq=5000",), steps=50_000, seeds=3,
+        full_steps=100_000, full_seeds=5,
         budget="10 variants x 3 seeds x 50k steps = 1.5M env steps: about 2.5 h (27 of the 30 "
                "runs took 2 h 21 min, two at a time, 9-12 min each)"),
     ReproducePreset(
