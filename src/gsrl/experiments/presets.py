@@ -197,11 +197,12 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
                               "the paper removed",
         envs=("PointMaze-M-Far",), algos=_ABLATION_LABELS, algo_sets=_ABLATION_SETS,
         sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
-        budget="9 variants x 3 seeds x 50k steps = 1.35M env steps: about 2-2.5 h (9-12 min "
-               "per run, two at a time)",
+        budget="9 variants x 3 seeds x 50k steps = 1.35M env steps: about 1.3 h (the 27 "
+               "runs took 4-6 min each, two at a time, in session 12; 9-12 min on earlier "
+               "machines)",
         notes=("gsrl[deep-depth] is gsrl[route-hops] key for key (the deep variant is the "
-               "route with reach=none and depth=1), so those runs serve both ablations: "
-               "docs/results/issue11_ablation_deep",)),
+               "route with reach=none and depth=1), so in one directory those runs serve both "
+               "ablations; measured: docs/results/issue11_ablation_deep",)),
     ReproducePreset(
         name="ablation-route", what="Issue 11's ablation of gsrl[route] (the default before "
                                     "the deep route) on PointMaze-M-Far, one mechanism "
