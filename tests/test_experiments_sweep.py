@@ -318,6 +318,16 @@ def test_every_reproduce_preset_plans_valid_runs(name: str) -> None:
                 assert config["gsrl"]["variant"] == spec.algo.split("[")[1].rstrip("]")
 
 
+def _preset_gsrl_configs(name: str) -> dict[str, dict]:
+    """Each label of reproduce preset ``name``: its resolved ``gsrl`` config section."""
+    from gsrl.experiments.presets import REPRODUCE
+
+    preset = REPRODUCE[name]
+    per_algo = parse_algo_sets(list(preset.algo_sets), list(preset.algos))
+    return {spec.algo: resolve_config(spec)["gsrl"] for spec in plan_runs(
+        preset.envs, preset.algos, [0], preset.steps, list(preset.sets), per_algo)}
+
+
 _MECHANISM_KEYS = {"waypoints": {"waypoint_hops", "eval_waypoints"}, "target": {"target_share"},
                    "give_up": {"give_up"}, "uniform_replay": {"related_fraction"},
                    "go_explore": {"go_explore"}, "boundary_s_last": {"last_candidate"},
@@ -333,12 +343,7 @@ _MECHANISM_KEYS = {"waypoints": {"waypoint_hops", "eval_waypoints"}, "target": {
 def test_the_ablation_presets_remove_one_mechanism_per_label(
         name: str, base: str, variant: str, extra: dict[str, set[str]]) -> None:
     """Issue 11: each row's run differs from the base run's in that row's keys only."""
-    from gsrl.experiments.presets import REPRODUCE
-
-    preset = REPRODUCE[name]
-    per_algo = parse_algo_sets(list(preset.algo_sets), list(preset.algos))
-    configs = {spec.algo: resolve_config(spec)["gsrl"] for spec in plan_runs(
-        preset.envs, preset.algos, [0], preset.steps, list(preset.sets), per_algo)}
+    configs = _preset_gsrl_configs(name)
     reference = configs.pop(base)
     assert reference["waypoint_hops"] == 8
     assert reference["variant"] == (variant if "[" in base else "UNCERT3")
@@ -351,15 +356,9 @@ def test_the_ablation_presets_remove_one_mechanism_per_label(
 def test_the_deep_ablation_reuses_the_route_runs_where_they_coincide() -> None:
     """gsrl[deep-depth] is gsrl[route-hops], key for key apart from the variant's name (so
     their runs are the same, seed for seed), and the default differs from gsrl[route]."""
-    from gsrl.experiments.presets import REPRODUCE
-
     def configs(name: str) -> dict[str, dict]:
-        preset = REPRODUCE[name]
-        per_algo = parse_algo_sets(list(preset.algo_sets), list(preset.algos))
-        return {spec.algo: {k: v for k, v in resolve_config(spec)["gsrl"].items()
-                            if k != "variant"}
-                for spec in plan_runs(preset.envs, preset.algos, [0], preset.steps,
-                                      list(preset.sets), per_algo)}
+        return {label: {k: v for k, v in cfg.items() if k != "variant"}
+                for label, cfg in _preset_gsrl_configs(name).items()}
 
     deep, route = configs("ablation"), configs("ablation-route")
     assert deep["gsrl[deep-depth]"] == route["gsrl[route-hops]"]

@@ -201,8 +201,8 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
                "runs took 4-6 min each, two at a time, in session 12; 9-12 min on earlier "
                "machines)",
         notes=("gsrl[deep-depth] is gsrl[route-hops] key for key (the deep variant is the "
-               "route with reach=none and depth=1), so in one directory those runs serve both "
-               "ablations; measured: docs/results/issue11_ablation_deep",)),
+               "route with reach=none and depth=1): on one machine their runs are the same, "
+               "seed for seed; measured: docs/results/issue11_ablation_deep",)),
     ReproducePreset(
         name="ablation-route", what="Issue 11's ablation of gsrl[route] (the default before "
                                     "the deep route) on PointMaze-M-Far, one mechanism "
