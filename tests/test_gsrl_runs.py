@@ -176,15 +176,16 @@ def test_the_deep_variant_is_the_default() -> None:
 def test_batched_evaluation_plays_the_same_episodes_as_one_env_per_episode(
         tmp_path: Path) -> None:
     """eval_envs=3: the evaluation env holds 3 envs, each with its own test-time planner,
-    seeded seed + 10000 + i; SB3's evaluate_policy plays one episode in each, visiting the same
-    cells step by step as three one-env evaluations seeded the same way (DQN on the grid maze:
-    argmax actions, so batching cannot change an action by rounding)."""
+    seeded evaluation_seed(seed, EVAL_STREAM) + i; SB3's evaluate_policy plays one episode in
+    each, visiting the same cells step by step as three one-env evaluations seeded the same way
+    (DQN on the grid maze: argmax actions, so batching cannot change an action by rounding)."""
     from types import SimpleNamespace
 
     from stable_baselines3.common.evaluation import evaluate_policy
 
     from gsrl.agent import graph_eval_wrapper
     from gsrl.evaluate import load_run
+    from gsrl.sb3.callbacks import EVAL_STREAM, evaluation_seed
     from gsrl.sb3.wrappers import WaypointWrapper
     from gsrl.train import make_eval_env
 
@@ -216,8 +217,33 @@ def test_batched_evaluation_plays_the_same_episodes_as_one_env_per_episode(
     together = play(batched, 3)
     for i in range(3):
         single = make_eval_env(config, planning)  # type: ignore[arg-type]
-        single.seed(config.seed + 10_000 + i)
+        single.seed(evaluation_seed(config.seed, EVAL_STREAM) + i)
         alone = play(single, 1)[0]
         assert len(alone) == len(together[i]) > 100
         assert alone == together[i], f"env {i}"
     assert any(len(set(c)) > 1 for c in together.values())   # the agent moves
+
+
+def test_neighbouring_seeds_evaluate_on_different_tasks() -> None:
+    """Seeds 0 and 1 draw their 10 evaluation envs' seeds apart: no start of seed 1's first
+    evaluation is one of seed 0's (with ``seed + const + i`` 9 of the 10 would be), and the
+    policy-alone evaluation's bases differ per seed, per step and from the main one."""
+    from gsrl.sb3.callbacks import EVAL_STREAM, POLICY_EVAL_STREAM, evaluation_seed
+    from gsrl.train import make_eval_env
+
+    starts = []
+    for seed in (0, 1):
+        config = build_config(None, [*TINY, "env=PointMaze-U", f"seed={seed}"])
+        env = make_eval_env(config, n_envs=10)
+        starts.append({tuple(row) for row in np.round(env.reset()["observation"], 6)})
+        env.close()
+    assert len(starts[0]) == len(starts[1]) == 10     # the start noise differs per env
+    assert not starts[0] & starts[1]
+    bases = [evaluation_seed(s, EVAL_STREAM) for s in range(50)]
+    bases += [evaluation_seed(s, POLICY_EVAL_STREAM, step) for s in range(50)
+              for step in (5_000, 10_000, 15_000)]
+    windows = {b + i for b in bases for i in range(10)}
+    assert len(windows) == 10 * len(bases)               # no two evaluations share an env seed
+    assert evaluation_seed(3, EVAL_STREAM) == evaluation_seed(3, EVAL_STREAM)
+    with pytest.raises(ValueError, match="non-negative"):
+        evaluation_seed(-1, EVAL_STREAM)

@@ -46,7 +46,13 @@ from gsrl.plotting import plot_learning_curve
 from gsrl.run_dirs import check_env_id, check_run_dir
 from gsrl.run_state import RunCheckpointer, restore_run, signal_name
 from gsrl.sb3.agents import resolve_backbone
-from gsrl.sb3.callbacks import EpisodeStatsCallback, EvalReporter, PolicyEvalCallback
+from gsrl.sb3.callbacks import (
+    EVAL_STREAM,
+    EpisodeStatsCallback,
+    EvalReporter,
+    PolicyEvalCallback,
+    evaluation_seed,
+)
 from gsrl.sb3.checkpoint import CheckpointError, find_checkpoint, list_checkpoints
 from gsrl.sb3.guards import FiniteCheckWrapper, FiniteLossCallback, NonFiniteError
 from gsrl.sb3.log_formats import continued_logger
@@ -150,8 +156,10 @@ def make_eval_env(config: TrainConfig, agent: Agent | None = None,
                   n_envs: int = 1) -> VecEnv:
     """Evaluation VecEnv: the real target (the preset's evaluation goal), never wrapped by a
     goal proposer (only by the agent's ``eval_wrapper``, e.g. a planner, one per env); seeded
-    apart from the training env. With ``normalize``, a :class:`GoalVecNormalize` that does not
-    learn (EvalCallback copies the training statistics into it before every evaluation).
+    apart from the training env and from other seeds' evaluation envs
+    (:func:`~gsrl.sb3.callbacks.evaluation_seed`). With ``normalize``, a
+    :class:`GoalVecNormalize` that does not learn (EvalCallback copies the training statistics
+    into it before every evaluation).
 
     :param env_kwargs: extra :func:`make_env` kwargs, e.g. ``render_mode="rgb_array"``
     :param wrap: an outermost wrapper under the Monitor (the video recorder)
@@ -168,7 +176,7 @@ def make_eval_env(config: TrainConfig, agent: Agent | None = None,
         return Monitor(env)
 
     env = DummyVecEnv([build] * n_envs)
-    env.seed(config.seed + 10_000)
+    env.seed(evaluation_seed(config.seed, EVAL_STREAM))
     if config.normalize:
         return GoalVecNormalize(env, clip=config.normalize_clip, training=False)
     return env
@@ -248,7 +256,7 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     # the evaluation plans: the policy alone beside it, unless eval_policy_alone is off
     if agent.eval_wrapper is not None and config.eval_policy_alone:
         policy_cb = PolicyEvalCallback(make_eval_env(config, n_envs=eval_envs),
-                                       seed=config.seed + 20_000,
+                                       seed=config.seed,
                                        n_eval_episodes=config.eval_episodes,
                                        eval_freq=config.eval_freq, deterministic=True)
         named["eval_policy"] = policy_cb

@@ -12,6 +12,29 @@ from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from gsrl.proposers.base import GoalProposer
 from gsrl.proposers.graph_feed import GraphFeed
 
+EVAL_STREAM = 1
+"""stream id of the main evaluation env's seed (:func:`evaluation_seed`)"""
+POLICY_EVAL_STREAM = 2
+"""stream id of :class:`PolicyEvalCallback`'s seeds"""
+
+
+def evaluation_seed(run_seed: int, stream: int, *keys: int) -> int:
+    """The base seed of an evaluation VecEnv (SB3 seeds its env ``i`` with ``base + i``):
+    32 bits drawn from ``numpy.random.SeedSequence([run_seed, stream, *keys])``.
+
+    Drawn rather than offset: with ``base = run_seed + const`` the 10 evaluation envs of seeds
+    ``s`` and ``s + 1`` (``base + 0 .. 9``) would share 9 seeds, i.e. play 9 of their 10 test
+    episodes on the same tasks, so the seeds' evaluations would not be independent.
+
+    :param run_seed: the run's seed
+    :param stream: which evaluation (:data:`EVAL_STREAM`, :data:`POLICY_EVAL_STREAM`)
+    :param keys: more integers that must give another base (e.g. the evaluation's step)
+    """
+    ints = [int(run_seed), int(stream), *(int(k) for k in keys)]
+    if min(ints) < 0:
+        raise ValueError(f"evaluation_seed needs non-negative integers, got {ints}")
+    return int(np.random.SeedSequence(ints).generate_state(1, np.uint32)[0])
+
 
 class EpisodeStatsCallback(BaseCallback):
     """Log, per finished training episode (averaged between dumps):
@@ -135,9 +158,12 @@ class PolicyEvalCallback(EvalCallback):
     ``progress.csv`` row, so the policy's own progress is never hidden by the planner. Put it
     *before* the main :class:`EvalCallback` in the callback list.
 
-    Its env is reseeded with ``seed + n_calls`` before each evaluation, so its episodes are a
-    function of the model and the step only: it needs no random state in checkpoints and draws
-    nothing from training's random streams (acting is deterministic).
+    Its env is reseeded with ``evaluation_seed(seed, POLICY_EVAL_STREAM, n_calls)`` before
+    each evaluation, so its episodes are a function of the run's seed, the model and the step
+    only: it needs no random state in checkpoints and draws nothing from training's random
+    streams (acting is deterministic).
+
+    :param seed: the run's seed
     """
 
     def __init__(self, eval_env: Any, seed: int, **kwargs: Any):
@@ -150,5 +176,5 @@ class PolicyEvalCallback(EvalCallback):
 
     def _on_step(self) -> bool:
         if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
-            self.eval_env.seed(self.seed + self.n_calls)
+            self.eval_env.seed(evaluation_seed(self.seed, POLICY_EVAL_STREAM, self.n_calls))
         return super()._on_step()
