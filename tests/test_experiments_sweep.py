@@ -229,6 +229,29 @@ def test_a_run_stopped_by_a_signal_is_unfinished_not_failed(
     assert "run stopped: RunStopped: stopped by SIGTERM" in log
 
 
+def test_a_sweep_whose_runs_were_stopped_reports_them_as_stopped_and_exits_143(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """SIGTERM to a sweep's workers (each writes a checkpoint and stops): the sweep counts
+    the runs as stopped, not failed, and exits like a stopped `gsrl train` (128 + 15)."""
+
+    def stopped_backend(jobs: Sequence[RunJob], workers: int,
+                        on_done: Callable[[RunOutcome], None], threads: int = 1) -> None:
+        for job in jobs:
+            on_done(RunOutcome(job.name, "failed", 0.1, error="stopped by SIGTERM at step 400",
+                               signal=15))
+
+    monkeypatch.setattr(sweep_module, "run_local", stopped_backend)
+    monkeypatch.setattr("gsrl.plotting.plot_sweep", lambda root: [])
+    result = _compare(tmp_path / "a", algos=("her",), seeds=2)
+    assert result.stopped == {"PointMaze-U__her__0": 15, "PointMaze-U__her__1": 15}
+    assert not result.failed and not result.finished
+    cli = CLI.invoke(app, ["compare", "--envs", "PointMaze-U", "--algos", "her", "--seeds", "1",
+                           "--steps", "3000", "--out", str(tmp_path / "b")])
+    assert cli.exit_code == 143, (cli.stdout, cli.stderr)
+    assert "1 of 1 runs stopped after a checkpoint; re-run the same command" in cli.stderr
+    assert "failed;" not in cli.stderr
+
+
 def test_run_job_records_a_failing_run_instead_of_raising(tmp_path: Path) -> None:
     job = RunJob("x", str(tmp_path / "x"), {"env": "PointMaze-U", "algo": "her",
                                               "steps": -5})

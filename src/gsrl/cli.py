@@ -242,6 +242,10 @@ def _exit_for(result: SweepResult) -> None:
         typer.echo(f"gsrl: {len(result.failed)} of {result.total} runs failed; their errors are "
                    f"in {result.out}/runs/<run>/error.txt and {result.out}/summary.md", err=True)
         raise typer.Exit(code=1)
+    if result.stopped:   # SIGINT/SIGTERM: the exit code of a stopped `gsrl train`
+        typer.echo(f"gsrl: {len(result.stopped)} of {result.total} runs stopped after a "
+                   "checkpoint; re-run the same command to resume them", err=True)
+        raise typer.Exit(code=128 + next(iter(result.stopped.values())))
 
 
 # the Ray options of compare and reproduce

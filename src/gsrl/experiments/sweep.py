@@ -75,6 +75,9 @@ class SweepResult:
     """runs finished by this call"""
     failed: dict[str, str] = field(default_factory=dict)
     """run name -> one-line error"""
+    stopped: dict[str, int] = field(default_factory=dict)
+    """run name -> the signal (SIGINT/SIGTERM) that stopped it after a checkpoint: unfinished,
+    not failed; re-running the same command resumes it"""
     summary_md: Path | None = None
     plots: list[Path] = field(default_factory=list)
 
@@ -412,6 +415,10 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
                 # run names hold labels such as gsrl[paper]: not rich markup
                 bar.console.print(f"  {done_line(outcome.name, outcome.seconds, outcome.summary)}",
                                   markup=False)
+            elif outcome.signal is not None:
+                result.stopped[outcome.name] = outcome.signal
+                bar.console.print(f"  [bold yellow]STOPPED[/] {escape(outcome.name)}: "
+                                  f"{escape(str(outcome.error))}")
             else:
                 result.failed[outcome.name] = outcome.error
                 bar.console.print(f"  [bold red]FAILED[/] {escape(outcome.name)}: "
@@ -424,6 +431,7 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
             run_local(jobs, n_workers, on_done)
     con.print(f"gsrl compare: {len(result.finished)} run(s) finished in "
               f"{time.perf_counter() - started:.0f}s, {len(result.failed)} failed, "
+              f"{len(result.stopped)} stopped (checkpointed; re-run to resume), "
               f"{len(result.skipped)} kept")
     result.summary_md, result.plots = write_outputs(root, title, con)
     return result
