@@ -1,0 +1,47 @@
+"""Draw curves.png, write evaluations.csv and print the tables of this directory's README from the runs' progress.csv
+(unfinished runs too, which `gsrl plot` leaves out).
+
+    python docs/results/fetchpush_her50/curves.py LABEL=RUNS_DIR [LABEL=RUNS_DIR ...]
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+
+rows = []
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharex=True)
+for arg in sys.argv[1:]:
+    label, runs = arg.split("=", 1)
+    for run in sorted(Path(runs).glob("*__*__*")):
+        seed = run.name.rsplit("__", 1)[1]
+        df = pd.read_csv(run / "progress.csv")
+        if "eval/success_rate" not in df:
+            df["eval/success_rate"] = float("nan")   # no evaluation yet
+        ev = df.dropna(subset=["eval/success_rate"])
+        tr = df.dropna(subset=["rollout/success_rate"])
+        line, = axes[0].plot(ev["time/total_timesteps"], ev["eval/success_rate"], marker=".",
+                             label=f"{label} seed {seed}")
+        axes[1].plot(tr["time/total_timesteps"], tr["rollout/success_rate"].rolling(20).mean(),
+                     color=line.get_color())
+        for step, rate in zip(ev["time/total_timesteps"], ev["eval/success_rate"], strict=True):
+            rows.append({"recipe": label, "seed": seed, "step": int(step), "eval_success": rate})
+        cells = " ".join(f"{v:.1f}" for v in ev["eval/success_rate"])
+        print(f"| {label} | {seed} | {int(df['time/total_timesteps'].max())} | {cells} |")
+axes[0].set_title("evaluation success (10 episodes of 50 steps)")
+axes[1].set_title("training success (real goal), rolling mean")
+for ax in axes:
+    ax.set_xlabel("env steps")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+axes[0].axhline(0.5, color="grey", ls="--", lw=0.8)
+axes[0].legend(fontsize=7)
+fig.tight_layout()
+fig.savefig(Path(__file__).with_name("curves.png"), dpi=110)
+pd.DataFrame(rows).to_csv(Path(__file__).with_name("evaluations.csv"), index=False)
