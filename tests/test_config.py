@@ -3,6 +3,8 @@ one-line ConfigError naming the key."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from gsrl.config import (
@@ -98,3 +100,19 @@ def test_config_help_documents_every_key() -> None:
 
 def test_parse_set_options() -> None:
     assert parse_set_options(["a=1", " b.c = x=y "]) == {"a": "1", "b.c": "x=y"}
+
+
+def test_example_configs_build_and_fetchpush_is_two_workers_throughput() -> None:
+    examples = Path(__file__).resolve().parents[1] / "examples" / "configs"
+    files = sorted(examples.glob("*.yaml"))
+    assert files, f"no example configs in {examples}"
+    for f in files:   # every key known, every value valid (ConfigError otherwise)
+        build_config(f)
+    c = build_config(examples / "fetchpush.yaml")
+    # two MPI workers of the HER code: per 4 episodes of 50 steps, 40 updates of 2 x 256 samples
+    # and the target networks moved once with polyak 0.95
+    assert c.gradient_steps * c.batch_size / c.train_episode_steps == pytest.approx(
+        40 * 2 * 256 / (4 * 50))
+    assert c.target_update == "phase"
+    assert (1 - c.tau) ** 4 == pytest.approx(0.95, abs=0.002)
+    assert c.eval_episode_steps == c.train_episode_steps == 50

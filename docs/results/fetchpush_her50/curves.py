@@ -1,7 +1,9 @@
 """Draw curves.png, write evaluations.csv and print the tables of this directory's README from the runs' progress.csv
 (unfinished runs too, which `gsrl plot` leaves out).
 
-    python docs/results/fetchpush_her50/curves.py LABEL=RUNS_DIR [LABEL=RUNS_DIR ...]
+    python docs/results/fetchpush_her50/curves.py [--out DIR] LABEL=RUNS_DIR [LABEL=RUNS_DIR ...]
+
+``--out DIR``: write curves.png and evaluations.csv there (default: this script's directory).
 """
 
 from __future__ import annotations
@@ -15,9 +17,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
+args = sys.argv[1:]
+out = Path(__file__).parent
+if args[:1] == ["--out"]:
+    out, args = Path(args[1]), args[2:]
 rows = []
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharex=True)
-for arg in sys.argv[1:]:
+for arg in args:
     label, runs = arg.split("=", 1)
     for run in sorted(Path(runs).glob("*__*__*")):
         seed = run.name.rsplit("__", 1)[1]
@@ -43,5 +49,5 @@ for ax in axes:
 axes[0].axhline(0.5, color="grey", ls="--", lw=0.8)
 axes[0].legend(fontsize=7)
 fig.tight_layout()
-fig.savefig(Path(__file__).with_name("curves.png"), dpi=110)
-pd.DataFrame(rows).to_csv(Path(__file__).with_name("evaluations.csv"), index=False)
+fig.savefig(out / "curves.png", dpi=110)
+pd.DataFrame(rows).to_csv(out / "evaluations.csv", index=False)
