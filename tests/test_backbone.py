@@ -19,6 +19,7 @@ from gsrl.agent import make_agent
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
 from gsrl.envs.presets import make_env, robotics_available
 from gsrl.evaluate import evaluate_run
+from gsrl.resolve import resolve_config
 from gsrl.sb3.agents import ExploringDDPG, value_function
 from gsrl.sb3.her_update import (
     actor_objective,
@@ -32,7 +33,7 @@ from gsrl.sb3.normalize import (
     normaliser_state,
     set_normaliser_state,
 )
-from gsrl.train import build_agent, resolve_env_settings, train
+from gsrl.train import build_agent, train
 
 
 class ScriptedGoalEnv(gym.Env):
@@ -165,22 +166,24 @@ def _agent(**overrides: Any) -> Any:
 
 
 def test_unset_keys_take_the_envs_backbone() -> None:
-    """The built-in mazes default to SB3's plain DDPG (measured faster there), every other env
-    (and any env built through make_agent) to the HER benchmark's parts; set keys win."""
-    plain = resolve_env_settings(TrainConfig(env="PointMaze-U-Far"))
+    """The built-in mazes' recipe is SB3's plain DDPG (measured faster there), every other
+    env's the HER benchmark's parts; set keys win; make_agent, given the env id or an env
+    object of a built-in id, resolves them as gsrl train does."""
+    plain = resolve_config(TrainConfig(env="PointMaze-U-Far"))
     assert (plain.normalize, plain.target_clip, plain.action_l2) == (False, False, 0.0)
-    grid = resolve_env_settings(TrainConfig(env="GridMaze-U", algo="her"))
+    grid = resolve_config(TrainConfig(env="GridMaze-U", algo="her"))
     assert grid.normalize is False
-    mixed = resolve_env_settings(TrainConfig(env="PointMaze-U", target_clip=True))
+    mixed = resolve_config(TrainConfig(env="PointMaze-U", target_clip=True))
     assert (mixed.normalize, mixed.target_clip) == (False, True)
-    model = make_agent(lambda: make_env("PointMaze-U"), TrainConfig(algo="her")).model
-    assert model._vec_normalize_env is not None and model.action_l2 == 1.0
+    for env in ("PointMaze-U", lambda: make_env("PointMaze-U")):
+        model = make_agent(env, TrainConfig(algo="her")).model
+        assert model._vec_normalize_env is None and model.action_l2 == 0.0
     assert build_agent(TrainConfig(algo="her")).model._vec_normalize_env is None
 
 
 @pytest.mark.skipif(not robotics_available(), reason="needs the mujoco extra")
 def test_the_mujoco_tasks_take_the_her_backbone() -> None:
-    config = resolve_env_settings(TrainConfig(env="FetchPush"))
+    config = resolve_config(TrainConfig(env="FetchPush"))
     assert (config.normalize, config.target_clip, config.action_l2) == (True, True, 1.0)
 
 

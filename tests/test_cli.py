@@ -147,5 +147,6 @@ def test_bad_input_through_the_installed_command(args: list[str], tmp_path: Path
 def test_envs_lists_every_builtin_id() -> None:
     p = run("envs")
     assert p.returncode == 0
-    ids = [line.split()[0] for line in p.stdout.splitlines()]
+    ids = [line.split()[0] for line in p.stdout.splitlines() if line and line[0] != " "]
     assert {"PointMaze-U", "PointMaze-U-Far", "GridMaze-U", "PointMaze-L"} <= set(ids)
+    assert "  maze (16 envs): GSRL 0.9 on PointMaze-U" in p.stdout   # each recipe's result

@@ -3,6 +3,7 @@ one-line ConfigError naming the key."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -15,10 +16,13 @@ from gsrl.config import (
     config_help,
     parse_set_options,
 )
+from gsrl.envs.presets import robotics_available
 
 
 def test_defaults_are_paper_f3_settings() -> None:
-    c = TrainConfig()
+    """The paper recipe (and the mazes' default recipe) is App. F.3's update schedule."""
+    c = build_config(None, ["recipe=paper"])
+    assert dataclasses.replace(c, recipe="default") == build_config()   # one on the mazes
     assert c.net_arch == (256, 256, 256)
     assert c.learning_rate == 5e-4
     assert c.tau == pytest.approx(1 - 0.98)
@@ -88,7 +92,9 @@ def test_malformed_yaml_and_missing_file(tmp_path) -> None:
 
 def test_round_trip_through_dict() -> None:
     c = apply_overrides(TrainConfig(), {"seed": 9, "net_arch": [32]})
-    assert apply_overrides(TrainConfig(), c.to_dict()) == c
+    assert apply_overrides(TrainConfig(), c.to_dict()) == c   # empty keys stay empty
+    resolved = build_config(None, ["seed=9"])
+    assert apply_overrides(TrainConfig(), resolved.to_dict()) == resolved
 
 
 def test_config_help_documents_every_key() -> None:
@@ -108,9 +114,13 @@ def test_example_configs_build_and_fetchpush_is_two_workers_throughput() -> None
     assert files, f"no example configs in {examples}"
     for f in files:   # every key known, every value valid (ConfigError otherwise)
         build_config(f)
-    c = build_config(examples / "fetchpush.yaml")
-    # two MPI workers of the HER code: per 4 episodes of 50 steps, 40 updates of 2 x 256 samples
-    # and the target networks moved once with polyak 0.95
+    paper = build_config(examples / "paper.yaml", env="PointMaze-U-Far")
+    assert (paper.recipe, paper.gsrl.certainty, paper.gsrl.waypoint_hops) == ("paper", "degree", 0)
+    c = build_config(None, ["env=FetchPush"]) if robotics_available() else None
+    if c is None:
+        return
+    # FetchPush's recipe is two MPI workers of the HER code: per 4 episodes of 50 steps, 40
+    # updates of 2 x 256 samples and the target networks moved once with polyak 0.95
     assert c.gradient_steps * c.batch_size / c.train_episode_steps == pytest.approx(
         40 * 2 * 256 / (4 * 50))
     assert c.target_update == "phase"

@@ -16,7 +16,7 @@ from rich.console import Console
 from typer.testing import CliRunner
 
 from gsrl.cli import app
-from gsrl.config import ConfigError
+from gsrl.config import ConfigError, build_config
 from gsrl.experiments import sweep as sweep_module
 from gsrl.experiments.runner import RunJob, RunOutcome, run_job
 from gsrl.experiments.specs import base_algo, parse_algo_sets, plan_runs, split_list
@@ -336,7 +336,8 @@ def test_every_reproduce_preset_plans_valid_runs(name: str) -> None:
         steps = preset.full_steps if full else preset.steps
         for spec in plan_runs(preset.envs, preset.algos, [0], steps, sets, per_algo):
             config = resolve_config(spec)
-            assert config["steps"] == steps and config["algo"] == spec.method
+            budget = steps or build_config(env=spec.env).steps   # None: the env's recipe
+            assert config["steps"] == budget and config["algo"] == spec.method
             if "[" in spec.algo:  # a variant label names its gsrl.variant
                 assert config["gsrl"]["variant"] == spec.algo.split("[")[1].rstrip("]")
 
@@ -408,6 +409,25 @@ def test_reproduce_leaves_out_missing_algorithms_and_runs_the_rest(
     with pytest.raises(ConfigError, match="none of its algorithms"):
         monkeypatch.setattr(reproduce_module, "algo_unavailable", lambda m, e: "no")
         reproduce_module.reproduce("f5", out=tmp_path / "f5", console=console)
+
+
+def test_reproduce_takes_a_config_file_and_sets_for_every_run(
+        tmp_path: Path, backend: FakeBackend, capsys: pytest.CaptureFixture[str]) -> None:
+    """``gsrl reproduce NAME --config FILE --set K=V`` applies both to every run of the preset,
+    after the preset's own overrides (here: the paper's recipe and one more key)."""
+    from cli_helpers import gsrl_here
+
+    paper = Path(__file__).resolve().parents[1] / "examples" / "configs" / "paper.yaml"
+    p = gsrl_here(capsys, "reproduce", "f5", "--seeds", "1", "--steps", "3000", "--out",
+                  str(tmp_path / "f5"), "--config", str(paper), "--set", "learning_rate=0.002")
+    assert p.returncode == 0, p.stderr
+    assert backend.names == {"PointMaze-U__gsrl__0", "PointMaze-U__her__0"}
+    for job in backend.jobs:
+        assert job.config["recipe"] == "paper" and job.config["learning_rate"] == 0.002
+        assert job.config["gsrl"]["variant"] == "paper"
+        assert job.config["map_episodes"] == [10, 50, 100]   # the preset's own overrides
+    p = gsrl_here(capsys, "reproduce", "f5", "--config", str(tmp_path / "nope.yaml"))
+    assert p.returncode == 2 and "does not exist" in p.stderr
 
 
 def test_progress_lines_keep_tagged_labels(tmp_path: Path, backend: FakeBackend) -> None:

@@ -46,9 +46,10 @@ from gsrl.envs.robotics.fetch_push import (
 )
 from gsrl.envs.robotics.generic import GoalEnvAdapter, family_goal_bounds
 from gsrl.proposers.base import GoalProposer
+from gsrl.resolve import resolve_config
 from gsrl.sb3.buffers import RelatedHerReplayBuffer
 from gsrl.sb3.wrappers import BehaviourGoalWrapper, goal_success
-from gsrl.train import resolve_env_settings, train
+from gsrl.train import train
 
 IDS = sorted(ROBOTICS_PRESETS)
 ANT_IDS = [i for i in IDS if i.startswith("AntMaze")]
@@ -391,16 +392,16 @@ def test_generic_ids_get_inferred_presets() -> None:
 
 def test_unknown_goal_bounds_need_the_config() -> None:
     with pytest.raises(ConfigError, match="cannot infer the goal-space bounds of HandReach-v3"):
-        resolve_env_settings(build_config(None, ["env=HandReach-v3", "algo=gsrl"]))
+        resolve_config(build_config(None, ["env=HandReach-v3", "algo=gsrl"]))
     with pytest.raises(ConfigError, match="15"):
-        resolve_env_settings(build_config(None, ["env=HandReach-v3", "goal_low=0,0",
+        resolve_config(build_config(None, ["env=HandReach-v3", "goal_low=0,0",
                                                  "goal_high=1,1"]))
-    ok = resolve_env_settings(build_config(None, ["env=HandReach-v3",
+    ok = resolve_config(build_config(None, ["env=HandReach-v3",
                                                   "goal_low=" + ",".join(["-1"] * 15),
                                                   "goal_high=" + ",".join(["1"] * 15)]))
     assert len(ok.goal_low) == 15
     her = build_config(None, ["env=HandReach-v3", "algo=her", "graph_stats=false"])
-    assert resolve_env_settings(her).goal_low == ()  # HER without a graph needs no bounds
+    assert resolve_config(her).goal_low == ()  # HER without a graph needs no bounds
     with pytest.raises(ConfigError, match="goal_low"):
         build_config(None, ["goal_low=0,0", "goal_high=1"])
     with pytest.raises(ConfigError, match="must be <"):

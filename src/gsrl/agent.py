@@ -15,9 +15,10 @@ experience subclass); the proposer gets the model's critic as its value function
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import gymnasium as gym
@@ -39,6 +40,7 @@ from gsrl.core.curriculum import HopCutoff
 from gsrl.core.discretiser import UniformDiscretiser
 from gsrl.core.graph import TransitionGraph
 from gsrl.core.groups import N_GROUP_FEATURES
+from gsrl.envs.presets import EnvPreset, builtin_preset, get_preset, make_env
 from gsrl.proposers.base import EnvGoalProposer, GoalProposer
 from gsrl.proposers.graph_feed import GraphFeed
 from gsrl.proposers.gsrl import GSRLProposer
@@ -69,6 +71,8 @@ class Agent:
     """the unwrapped training env (its random state is checkpointed)"""
     reward_levels: tuple[float, float] = (-1.0, 0.0)
     """``(failure, success)`` rewards of the env (TD-target bounds, value conversion)"""
+    config: TrainConfig = field(default_factory=TrainConfig)
+    """the resolved configuration the agent was built with (:func:`make_agent`)"""
 
 
 def check_goal_env(env: gym.Env) -> None:
@@ -150,35 +154,89 @@ def make_feed(config: TrainConfig, env: gym.Env, goal_low: Sequence[float] | Non
                      discrete_actions=False)
 
 
-def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
+def make_agent(env: str | gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
                goal_low: Sequence[float] | None = None,
                goal_high: Sequence[float] | None = None, max_step: float | None = None,
-               exact_cells: bool = False, bins: Sequence[int] = ()) -> Agent:
+               exact_cells: bool | None = None, bins: Sequence[int] | None = None) -> Agent:
     """Build the agent of ``config.algo`` on a goal env: ``gsrl``, ``her``, or a baseline
     (``cher``: CHER's buffer; ``goalgan``, ``mega``: their goal proposers; ``map``: HER
     training and MAP's landmark planner on the evaluation env, and on the training env with
     ``map.train_planner``). Every method runs on discrete (DQN) and continuous actions.
 
-    :param env: a Gymnasium GoalEnv, or a function making one (used for one training env)
-    :param config: the run configuration
-    :param goal_low: discretiser bounds (default: the env's ``achieved_goal`` space)
+    The configuration is resolved first (:func:`gsrl.resolve.resolve_config`): with an env id,
+    exactly as ``gsrl train --env ID`` resolves it (the env's recipe, the GSRL variant, the
+    env preset's goal bounds, ``|A|``, K and step size); with an env object of a built-in id
+    the same, with the env's own episode length; with any other env, the ``generic`` recipe
+    and the env's own bounds. :attr:`Agent.config` is what was resolved.
+
+    :param env: a gsrl env id (``"PointMaze-U-Far"``, ``"FetchPush"``, see ``gsrl envs``), a
+        Gymnasium GoalEnv, or a function making one (used for one training env)
+    :param config: the run configuration (its empty keys are resolved)
+    :param goal_low: discretiser bounds (default: the env preset's, else the env's
+        ``achieved_goal`` space)
     :param goal_high: see ``goal_low``
     :param max_step: largest per-axis goal change per step, for continuous ``|A|`` and MAP's
-        distance floor (``map.distance_floor``; no floor when None)
+        distance floor (``map.distance_floor``; default: the preset's; no floor when None)
     :param exact_cells: one discretiser bin per unit cell (grid envs; GoalGAN's goals are
-        then whole cells)
-    :param bins: per-dimension K fixed by the env, 0 = ``gsrl.bins`` (e.g. ``(0, 0, 2)``)
+        then whole cells); default: the preset's
+    :param bins: per-dimension K fixed by the env, 0 = ``gsrl.bins`` (e.g. ``(0, 0, 2)``);
+        default: the preset's
+    :raises ConfigError: a bad setting, an env that is not a GoalEnv, or an env object whose
+        episode length is not the resolved ``train_episode_steps``
     """
-    # unset backbone keys: the HER benchmark's (gsrl.train sets the built-in envs' own first)
-    config = config.validate().with_her_backbone(True)
-    base = env() if callable(env) and not isinstance(env, gym.Env) else env
-    if not isinstance(base, gym.Env):
-        raise ConfigError(f"make_agent needs a gymnasium.Env, got {type(base).__name__}")
+    from gsrl.resolve import resolve_config
+
+    if isinstance(env, str):
+        config = resolve_config(dataclasses.replace(config, env=env))
+        base: Any = make_env(config.env, max_episode_steps=config.train_episode_steps)
+        preset: EnvPreset | None = get_preset(config.env)
+    else:
+        base = env() if callable(env) and not isinstance(env, gym.Env) else env
+        if not isinstance(base, gym.Env):
+            raise ConfigError(f"make_agent needs a gymnasium.Env or an env id, got "
+                              f"{type(base).__name__}")
+        config, preset = _resolve_for_env(config, base)
     check_goal_env(base)
+    if preset is not None:
+        goal_low = goal_low if goal_low is not None else (config.goal_low or None)
+        goal_high = goal_high if goal_high is not None else (config.goal_high or None)
+        max_step = max_step if max_step is not None else preset.max_step
+        exact_cells = preset.exact_cells if exact_cells is None else exact_cells
+        bins = preset.bins if bins is None else bins
     horizon = base.spec.max_episode_steps if base.spec is not None else None
     if horizon and config.buffer_size <= horizon:
         raise ConfigError(f"buffer_size={config.buffer_size}: the replay buffer must hold more "
                           f"than one episode (allowed: > {horizon})")
+    return _build(base, config, goal_low, goal_high, max_step, bool(exact_cells), bins or ())
+
+
+def _resolve_for_env(config: TrainConfig, env: gym.Env) -> tuple[TrainConfig, EnvPreset | None]:
+    """``config`` resolved for an env object: by its preset when its id is a built-in one
+    (the env's own episode length must be the recipe's), else with the generic recipe."""
+    from gsrl.resolve import resolve_config
+
+    horizon = env.spec.max_episode_steps if env.spec is not None else None
+    preset = builtin_preset(env.spec.id) if env.spec is not None else None
+    if preset is None:
+        steps = config.train_episode_steps or horizon or 200
+        config = dataclasses.replace(
+            config, train_episode_steps=steps,
+            eval_episode_steps=config.eval_episode_steps or steps)
+        discrete = isinstance(env.action_space, spaces.Discrete)
+        return resolve_config(config, None, discrete_actions=discrete), None
+    config = resolve_config(dataclasses.replace(config, env=preset.env_id), preset)
+    if horizon and horizon != config.train_episode_steps:
+        raise ConfigError(f"{preset.env_id} trains {config.train_episode_steps}-step episodes "
+                          f"(its recipe), the env given has {horizon}: pass the env id "
+                          f"{preset.env_id!r} to make_agent, or set train_episode_steps="
+                          f"{horizon}")
+    return config, preset
+
+
+def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
+           goal_high: Sequence[float] | None, max_step: float | None, exact_cells: bool,
+           bins: Sequence[int]) -> Agent:
+    """The agent of a resolved ``config`` on the env ``base`` (see :func:`make_agent`)."""
     want_graph = config.algo == "gsrl" or config.graph_stats
     feed = make_feed(config, base, goal_low, goal_high, max_step, exact_cells, bins) \
         if want_graph else None
@@ -297,7 +355,8 @@ def make_agent(env: gym.Env | Callable[[], gym.Env], config: TrainConfig, *,
         assert feed is not None
         eval_wrapper = graph_eval_wrapper(feed, config.gsrl.waypoint_hops,
                                           config.gsrl.eval_waypoint_patience)
-    return Agent(model, proposer, feed, vec_env, eval_wrapper, hooks[0], base, levels)
+    return Agent(model, proposer, feed, vec_env, eval_wrapper, hooks[0], base, levels,
+                 config)
 
 
 def graph_eval_wrapper(feed: GraphFeed, hops: int, patience: int = 0

@@ -201,13 +201,17 @@ def eval_(
 
 @app.command()
 def envs(
+    env_id: Annotated[str | None, typer.Argument(
+        help="show this env's training recipes key by key (default and paper)")] = None,
     maze: Annotated[Path | None, typer.Option(help="check your own maze file: print it and "
                                               "its shortest path")] = None,
 ) -> None:
-    """List the built-in environment ids, one line each (the MuJoCo tasks with the mujoco extra;
-    `gsrl train --env` also takes any other Gymnasium-Robotics GoalEnv id, e.g. FetchReach-v4).
-    With --maze: the maze as gsrl reads it, its shortest path and the env ids it trains as."""
+    """List the built-in environment ids, one line each with the recipe they train with and its
+    measured result (the MuJoCo tasks with the mujoco extra; `gsrl train --env` also takes any
+    other Gymnasium-Robotics GoalEnv id, e.g. FetchReach-v4). With ENV_ID: that env's recipes,
+    every key. With --maze: the maze as gsrl reads it, its shortest path and its env ids."""
     from gsrl.envs.presets import available_presets
+    from gsrl.envs.recipes import FAMILIES
 
     if maze is not None:
         from gsrl.envs.custom_maze import MazeError, describe_maze
@@ -220,10 +224,44 @@ def envs(
         for line in lines:
             typer.echo(line)
         return
+    if env_id is not None:
+        for line in _recipe_lines(env_id):
+            typer.echo(line)
+        return
     presets = available_presets()
     width = max(len(k) for k in presets)
-    for env_id, preset in presets.items():
-        typer.echo(f"{env_id:<{width}}  {preset.description}")
+    for name, preset in presets.items():
+        typer.echo(f"{name:<{width}}  {preset.description}")
+    typer.echo("")
+    typer.echo("recipes (`gsrl envs ENV_ID` shows one key by key; --set recipe=paper: the "
+               "paper's App. F.3):")
+    for family in FAMILIES.values():
+        users = [n for n, p in presets.items() if p.recipe == family.name]
+        if users or family.name == "generic":
+            who = f"{len(users)} envs" if len(users) > 3 else ", ".join(users) or "other ids"
+            typer.echo(f"  {family.name} ({who}): {family.result}")
+
+
+def _recipe_lines(env_id: str) -> list[str]:
+    """The rows of ``gsrl envs ENV_ID``: each recipe key with its default and paper values."""
+    from gsrl.config import build_config
+    from gsrl.envs.recipes import FAMILIES, RECIPE_KEYS
+
+    try:
+        default = build_config(env=env_id)
+        paper = build_config(env=env_id, recipe="paper")
+    except ConfigError as exc:
+        _fail(str(exc))
+        return []
+    from gsrl.resolve import env_preset
+
+    family = FAMILIES[env_preset(default).recipe]
+    lines = [f"{default.env}: recipe {family.name}; {family.result}",
+             f"  {'key':<22}{'default':>12}{'paper':>12}"]
+    for key in RECIPE_KEYS:
+        a, b = getattr(default, key), getattr(paper, key)
+        lines.append(f"  {key:<22}{a!s:>12}{b!s:>12}")
+    return lines
 
 
 @app.command("config")
@@ -317,6 +355,11 @@ def reproduce(
                                                 "cores)")] = None,
     seeds: Annotated[int | None, typer.Option(help="override the preset's seeds")] = None,
     steps: Annotated[int | None, typer.Option(help="override the preset's env steps")] = None,
+    config: Annotated[Path | None, typer.Option(help="YAML file of config keys for every run "
+                                                "(e.g. examples/configs/paper.yaml)")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="override for every run: "
+                                                   "key=value (repeatable), e.g. "
+                                                   "recipe=paper")] = None,
     list_: Annotated[bool, typer.Option("--list", help="list the experiments")] = False,
     storage: Annotated[str | None, _STORAGE] = None,
     max_retries: Annotated[int, _MAX_RETRIES] = 3,
@@ -330,13 +373,17 @@ def reproduce(
             _fail(f"give an experiment name; choose one of: {', '.join(REPRODUCE)}")
         width = max(len(k) for k in REPRODUCE)
         for key, preset in REPRODUCE.items():
+            full_steps = preset.full_steps or "the recipe's"
             typer.echo(f"{key:<{width}}  {preset.what}\n{'':<{width}}  default: {preset.budget}; "
-                       f"--full: {preset.full_seeds} seeds x {preset.full_steps} steps")
+                       f"--full: {preset.full_seeds} seeds x {full_steps} steps"
+                       + (f" ({preset.full_budget})" if preset.full_budget else ""))
         return
+    if config is not None and not config.is_file():
+        _fail(f"config file {str(config)!r} does not exist")
     try:
         result = run_reproduce(name, full=full, out=out, backend=backend, workers=workers,
                                address=address, seeds=seeds, steps=steps, storage=storage,
-                               max_retries=max_retries)
+                               max_retries=max_retries, config_file=config, sets=set_ or [])
     except ConfigError as exc:
         _fail(str(exc))
         return

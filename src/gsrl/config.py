@@ -27,6 +27,12 @@ class ConfigError(ValueError):
     """A configuration key or value is not allowed (the message is one line)."""
 
 
+UNSET: Any = None
+"""The default of a key that :func:`gsrl.resolve.resolve_config` fills in (the env's recipe,
+the GSRL variant): ``None`` until resolved, as OmegaConf's ``MISSING``. Typed as the key's
+type, since every consumer of a configuration gets it resolved."""
+
+
 ALGOS = ("her", "gsrl", "cher", "goalgan", "map", "mega")
 BACKBONES = ("auto", "ddpg", "td3", "sac", "dqn")
 
@@ -74,6 +80,16 @@ VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
+GSRL_DEFAULTS: dict[str, Any] = {
+    "bins": 20, "group_mode": "uncertain", "n_groups": 3, "related_fraction": 0.0,
+    "certainty": "good_turing", "novelty": 0.0, "last_candidate": "boundary", "go_explore": 0.1,
+    "reach": "none", "explored_quantile": 1.0, "target_share": 0.5, "give_up": 3, "depth": 1.0,
+    "waypoint_hops": 8, "waypoints_to_target": False, "eval_waypoint_patience": 25,
+    "eval_waypoints": True,
+}
+"""The value of every GSRL key a variant may set, where neither the user nor the run's
+``gsrl.variant`` sets it (these are the default method's: the ``deep`` keys on ``UNCERT3``)."""
+
 @dataclass
 class DQNConfig:
     """Settings used only by the DQN backbone (discrete actions)."""
@@ -90,7 +106,11 @@ class DQNConfig:
 
 @dataclass
 class GSRLConfig:
-    """Settings of GSRL's graph, groups, selector and related sampling (paper Sec. 3, F.3)."""
+    """Settings of GSRL's graph, groups, selector and related sampling (paper Sec. 3, F.3).
+
+    Keys left empty (``None``) take the value of ``variant``'s preset (:data:`VARIANTS`), else
+    :data:`GSRL_DEFAULTS`; :func:`gsrl.resolve.resolve_config` fills them in.
+    """
 
     variant: str = "UNCERT3"
     """ablation preset (sets the keys below unless given explicitly): NOGroup, UNCERT2,
@@ -99,17 +119,17 @@ class GSRLConfig:
     default; route = the default before it (the hop curriculum, no depth score); waypoints =
     the route without test-time planning; frontier = the default before the route (no
     waypoints, no target episodes)"""
-    bins: int = 20
+    bins: int = UNSET
     """K: uniform bins per goal dimension of the discretiser (F.3: 20)"""
-    group_mode: str = "uncertain"
+    group_mode: str = UNSET
     """boundary division: uncertain (UNCERT-N) or neighbour (NEIGH-N) (Sec. 3.1, Fig. 3)"""
-    n_groups: int = 3
+    n_groups: int = UNSET
     """N: number of groups (F.3: 3); 1 = NOGroup (the whole boundary)"""
     max_degree: int = 0
     """|A| for continuous actions (Def. 1): 0 = the env preset's (3^d if it sets none: a cell
     and its 8 neighbours in 2-D); -1 = every cell one step can reach,
     (2*ceil(max_step/bin_width)+1)^d"""
-    related_fraction: float = 0.0
+    related_fraction: float = UNSET
     """share of each batch drawn from related episodes (Eq. 7): 1 = the paper (RELATED),
     0 = uniform replay (ALL; the default, measured better on the far-goal mazes)"""
     related_anchor: str = "last"
@@ -131,47 +151,47 @@ class GSRLConfig:
     """selector gradient steps after each new label (Alg. 1 line 18)"""
     epsilon_labels: int = 50
     """labels over which the selector's epsilon-greedy decays from 1 to 0.05"""
-    certainty: str = "good_turing"
+    certainty: str = UNSET
     """beyond the paper: degree (Def. 1: out-degree / distinct actions, the paper) or
     good_turing (uncertainty = round(|A| * share of successors seen once))"""
-    novelty: float = 0.0
+    novelty: float = UNSET
     """beyond the paper: goal score V(s, g*) - novelty * log(1 + visits); 0 = Eq. (4)"""
-    last_candidate: str = "boundary"
+    last_candidate: str = UNSET
     """beyond the paper: s_last is a goal candidate always (the paper) or only while on the
     boundary (boundary)"""
-    go_explore: float = 0.1
+    go_explore: float = UNSET
     """beyond the paper: extra random-action probability per step at the reached behaviour
     goal (MEGA's go-explore: 0.1); 0 = the paper"""
-    reach: str = "none"
+    reach: str = UNSET
     """beyond the paper: goal candidates only where reachable from the start, the cutoff
     following success on behaviour goals: none (the paper); value (V(s_0, g) >= MEGA's
     adaptive cutoff, its mega.initial_cutoff / cutoff_low / cutoff_high / cutoff_window); hops
     (graph hops from the start <= H, H x1.5 or /1.5 per 10 outcomes, from reach_hops)"""
     reach_hops: int = 10
     """starting hop radius H of reach=hops"""
-    explored_quantile: float = 1.0
+    explored_quantile: float = UNSET
     """beyond the paper: Eq. (4) only among the chosen group's least-visited members, visits
     <= this quantile of the group's; 1 = every member (the paper)"""
-    target_share: float = 0.5
+    target_share: float = UNSET
     """beyond the paper: probability that an episode's behaviour goal is the real target g*
     itself, once g*'s cell is a graph node (it has been reached); 0 = always Eq. (4)"""
-    give_up: int = 3
+    give_up: int = UNSET
     """beyond the paper: a goal cell missed this many episodes in a row ranks below every
     other candidate until it is reached again; 0 = never (the paper)"""
-    depth: float = 1.0
+    depth: float = UNSET
     """beyond the paper: goal score + depth * hops(s_0 -> g), the graph's hop count from the
     episode's start (deeper along recorded transitions beats straight-line value); 0 = Eq. (4)"""
-    waypoint_hops: int = 8
+    waypoint_hops: int = UNSET
     """beyond the paper: while the behaviour goal is more than this many graph hops ahead, the
     policy is given the cell this many hops ahead on the graph's shortest path to it; 0 = the
     behaviour goal itself (the paper)"""
-    waypoints_to_target: bool = False
+    waypoints_to_target: bool = UNSET
     """beyond the paper, with waypoint_hops > 0: also give waypoints on episodes whose behaviour
     goal is the real target (target_share); false = those episodes act for the target itself"""
-    eval_waypoint_patience: int = 25
+    eval_waypoint_patience: int = UNSET
     """with eval_waypoints: a waypoint not reached in this many steps ends test-time planning
     for the episode (the policy then acts for the target itself); 0 = no limit"""
-    eval_waypoints: bool = True
+    eval_waypoints: bool = UNSET
     """beyond the paper: evaluation plans on the graph too (test-time waypoints towards the
     real target, as MAP plans at test time; needs waypoint_hops > 0); false = the policy alone"""
 
@@ -311,58 +331,61 @@ class TrainConfig:
     """a custom maze for env PointMaze, PointMaze-Far, GridMaze or GridMaze-Far: a file path
     or the maze text (# wall, . free, S start, G goal; README "Your own maze"); the run
     records the text and trains on env {family}-{maze name}(-Far)"""
-    train_episode_steps: int = 0
-    """steps per training episode; 0 = the env preset's (F.2: 200; the HER code's Fetch: 50)"""
-    eval_episode_steps: int = 0
-    """steps per evaluation episode (success at the last); 0 = the env preset's (F.2: 500)"""
+    train_episode_steps: int = UNSET
+    """steps per training episode; empty = the env's recipe (F.2: 200; FetchPush: 50)"""
+    eval_episode_steps: int = UNSET
+    """steps per evaluation episode (success at the last); empty = the env's recipe (F.2: 500)"""
     algo: str = "gsrl"
     """method: gsrl (the paper), her (DDPG/DQN + HER alone), or a baseline: cher, goalgan,
     map, mega"""
     backbone: str = "auto"
     """off-policy learner: auto (ddpg: continuous, dqn: discrete actions), ddpg, td3, sac, dqn"""
-    steps: int = 100_000
-    """total environment steps"""
+    steps: int = UNSET
+    """total environment steps; empty = the env's recipe (mazes: 100k; FetchPush: 500k)"""
     seed: int = 0
     """random seed (numpy, torch, envs)"""
+    recipe: str = "default"
+    """the env's training recipe the keys left empty come from (`gsrl envs` lists them):
+    default (the settings measured to learn on that env here) or paper (App. F.2/F.3)"""
 
     # --- backbone, paper App. F.3 ---
-    learning_rate: float = 5e-4
-    """Adam learning rate of actor and critic (F.3: 5e-4)"""
+    learning_rate: float = UNSET
+    """Adam learning rate of actor and critic (F.3: 5e-4; FetchPush: 1e-3)"""
     net_arch: tuple[int, ...] = (256, 256, 256)
     """hidden layers of actor and critic, ReLU (F.3: 3 x 256)"""
-    batch_size: int = 256
-    """minibatch size (F.3: 256)"""
-    gamma: float = 0.98
-    """discount factor (HER benchmark setting)"""
-    tau: float = 0.02
-    """soft target update rate, 1 - polyak (F.3: polyak 0.98)"""
-    target_update: str = "step"
+    batch_size: int = UNSET
+    """minibatch size (F.3: 256; FetchPush: 512)"""
+    gamma: float = UNSET
+    """discount factor (the HER benchmark's 0.98)"""
+    tau: float = UNSET
+    """soft target update rate, 1 - polyak (F.3: polyak 0.98; FetchPush: 0.0125)"""
+    target_update: str = UNSET
     """when DDPG/TD3's target networks move by tau: step (after every gradient step, SB3) or
     phase (once after each episode's gradient steps, the HER code's update_target_net)"""
     buffer_size: int = 1_000_000
     """replay buffer capacity in transitions (HER benchmark: 1e6)"""
     learning_starts: int = 1000
     """env steps of uniformly random actions before learning starts (>= one episode)"""
-    gradient_steps: int = 50
-    """gradient steps after each collected episode (F.3: 50 batches per trajectory)"""
-    action_noise: float = 0.2
+    gradient_steps: int = UNSET
+    """gradient steps after each collected episode (F.3: 50 batches per trajectory;
+    FetchPush: 10 per 50-step episode)"""
+    action_noise: float = UNSET
     """std of additive Gaussian action noise, in units of the action range (F.3: 0.2)"""
-    random_action_prob: float = 0.2
-    """probability of a uniformly random action (F.3: 0.2)"""
+    random_action_prob: float = UNSET
+    """probability of a uniformly random action (F.3: 0.2; FetchPush: 0.3)"""
     normalize: bool | None = None
     """running mean/std normalisation of observations and goals before the networks (HER
-    benchmark; achieved and desired goals share one statistic); empty (null) = the env's
-    choice: on for the MuJoCo tasks and other envs, off for the built-in point and grid mazes,
-    where it measured slower (docs/results/backbone_ufar)"""
+    benchmark; achieved and desired goals share one statistic); empty = the env's recipe: on
+    for the MuJoCo tasks and other envs, off for the built-in point and grid mazes, where it
+    measured slower (docs/results/backbone_ufar)"""
     normalize_clip: float = 5.0
     """normalised inputs are clipped to +- this (HER benchmark: 5)"""
     target_clip: bool | None = None
     """clip DDPG/TD3's TD target to the return range the rewards allow, [-1/(1-gamma), 0] for
-    -1/0 rewards (HER benchmark's clip_return); empty (null) = the env's choice, as for
-    normalize"""
+    -1/0 rewards (HER benchmark's clip_return); empty = the env's recipe, as for normalize"""
     action_l2: float | None = None
     """weight of the L2 penalty on the actor's (scaled) actions in DDPG/TD3's actor loss (HER
-    benchmark: 1.0; 0 = off); empty (null) = the env's choice, as for normalize"""
+    benchmark: 1.0; 0 = off); empty = the env's recipe, as for normalize"""
 
     # --- HER ---
     n_sampled_goal: int = 4
@@ -391,8 +414,8 @@ class TrainConfig:
     """upper goal-space bounds, with goal_low"""
 
     # --- evaluation and bookkeeping ---
-    eval_freq: int = 5000
-    """env steps between evaluations on the evaluation goal"""
+    eval_freq: int = UNSET
+    """env steps between evaluations on the evaluation goal; empty = the env's recipe"""
     eval_episodes: int = 10
     """episodes per evaluation (deterministic actions, success at the last step)"""
     eval_envs: int = 10
@@ -409,9 +432,9 @@ class TrainConfig:
     """GSRL: training episodes at which to save the map (graph, boundary, groups, goal)"""
     progress_bar: bool = True
     """show a progress bar while training"""
-    checkpoint_every: int = 10000
+    checkpoint_every: int = UNSET
     """env steps between checkpoints for --resume (taken at the next episode end; 0: only on
-    SIGINT/SIGTERM)"""
+    SIGINT/SIGTERM); empty = the env's recipe"""
     checkpoint_keep: int = 2
     """checkpoints kept in RUN_DIR/checkpoints (older ones are deleted)"""
     device: str = "cpu"
@@ -429,8 +452,11 @@ class TrainConfig:
         _check_types(self)
         if self.maze:
             register_maze(self)
+        from gsrl.envs.recipes import RECIPE_NAMES
+
         _check_choice("algo", self.algo, ALGOS)
         _check_choice("backbone", self.backbone, BACKBONES)
+        _check_choice("recipe", self.recipe, RECIPE_NAMES)
         _check_choice("goal_selection_strategy", self.goal_selection_strategy,
                       ("future", "final", "episode"))
         for name in ("steps", "batch_size", "buffer_size", "eval_freq", "eval_episodes", "threads",
@@ -454,8 +480,7 @@ class TrainConfig:
         _check_range("action_noise", self.action_noise, low=0.0)
         _check_range("random_action_prob", self.random_action_prob, low=0.0, high=1.0)
         _check_range("normalize_clip", self.normalize_clip, low=0.0, low_open=True)
-        if self.action_l2 is not None:
-            _check_range("action_l2", self.action_l2, low=0.0)
+        _check_range("action_l2", self.action_l2, low=0.0)
         if any(e < 1 for e in self.map_episodes):
             raise ConfigError(f"map_episodes={list(self.map_episodes)}: episodes are >= 1")
         if len(self.goal_low) != len(self.goal_high):
@@ -488,7 +513,7 @@ class TrainConfig:
         _check_range("gsrl.depth", g.depth, low=0.0)
         _check_range("gsrl.waypoint_hops", g.waypoint_hops, low=0)
         _check_range("gsrl.eval_waypoint_patience", g.eval_waypoint_patience, low=0)
-        if g.eval_waypoints and g.waypoint_hops < 1:
+        if g.eval_waypoints and g.waypoint_hops is not None and g.waypoint_hops < 1:
             raise ConfigError("gsrl.eval_waypoints=true needs gsrl.waypoint_hops >= 1 (the "
                               "waypoints' spacing), got 0")
         _check_range("gsrl.bins", g.bins, low=2)
@@ -554,17 +579,6 @@ class TrainConfig:
             raise ConfigError(f"mega.cutoff_low={e.cutoff_low} must be < "
                               f"mega.cutoff_high={e.cutoff_high}")
 
-    def with_her_backbone(self, on: bool = True) -> TrainConfig:
-        """This config with every unset (``None``) backbone key filled in: the HER benchmark's
-        normaliser, target clipping and action L2 (1.0) when ``on``, SB3's plain DDPG otherwise.
-        Keys already set are kept."""
-        fill: dict[str, Any] = {}
-        for key, value in (("normalize", on), ("target_clip", on),
-                           ("action_l2", 1.0 if on else 0.0)):
-            if getattr(self, key) is None:
-                fill[key] = value
-        return dataclasses.replace(self, **fill) if fill else self
-
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples as lists), suitable for YAML/JSON."""
         return _plain(dataclasses.asdict(self))
@@ -620,8 +634,9 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _check_choice(name: str, value: str, allowed: tuple[str, ...]) -> None:
-    if value not in allowed:
+def _check_choice(name: str, value: str | None, allowed: tuple[str, ...]) -> None:
+    """``value`` is one of ``allowed`` (``None``: unset, resolved later, not checked)."""
+    if value is not None and value not in allowed:
         raise ConfigError(f"{name}={value!r} is not allowed; choose one of: {', '.join(allowed)}")
 
 
@@ -654,6 +669,8 @@ def _check_types(obj: Any, prefix: str = "") -> None:
     hints = typing.get_type_hints(type(obj))
     for f in dataclasses.fields(obj):
         key, value, tp = f"{prefix}{f.name}", getattr(obj, f.name), hints[f.name]
+        if value is None and f.default is UNSET:   # unset: resolved later
+            continue
         if dataclasses.is_dataclass(tp):
             assert isinstance(tp, type)
             if not isinstance(value, tp):
@@ -706,8 +723,12 @@ def _check_type(key: str, value: Any, tp: Any) -> None:
             raise ConfigError(f"{key}={_show(value)} must be a string")
 
 
-def _check_range(name: str, value: float, low: float | None = None, high: float | None = None,
-                 low_open: bool = False, high_open: bool = False) -> None:
+def _check_range(name: str, value: float | None, low: float | None = None,
+                 high: float | None = None, low_open: bool = False,
+                 high_open: bool = False) -> None:
+    """``value`` lies in the range (``None``: unset, resolved later, not checked)."""
+    if value is None:
+        return
     if isinstance(value, float) and not math.isfinite(value):
         raise ConfigError(f"{name}={value} must be a finite number")
     bad_low = low is not None and (value <= low if low_open else value < low)
@@ -804,6 +825,7 @@ def apply_overrides(config: Any, overrides: dict[str, Any], prefix: str = "") ->
     :raises ConfigError: unknown key or value of the wrong type
     """
     types_ = _field_types(type(config))
+    unset_ok = {f.name: f.default is UNSET for f in dataclasses.fields(config)}
     changes: dict[str, Any] = {}
     nested: dict[str, dict[str, Any]] = {}
     for raw_key, value in overrides.items():
@@ -824,6 +846,8 @@ def apply_overrides(config: Any, overrides: dict[str, Any], prefix: str = "") ->
                 raise ConfigError(f"{full} is a section; set its keys, e.g. {full}.<key>=...")
         elif rest:
             raise ConfigError(f"unknown config key {prefix}{raw_key!r}: {full} has no sub-keys")
+        elif value is None and unset_ok[head]:   # empty: left to resolution
+            changes[head] = None
         else:
             changes[head] = _coerce(full, value, tp)
     for head, sub in nested.items():
@@ -884,65 +908,59 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
 def build_config(file: str | Path | None = None, sets: list[str] | None = None,
                  **fields: Any) -> TrainConfig:
     """Defaults, then the YAML ``file``, then explicit ``fields`` (CLI flags), then ``sets``;
-    a ``maze`` is then read and ``env`` set to its id (:func:`resolve_maze`).
+    a ``maze`` is then read and ``env`` set to its id (:func:`resolve_maze`), and the keys left
+    empty are filled from the GSRL variant and the env's recipe
+    (:func:`gsrl.resolve.resolve_config`, the path every run takes).
 
     :param file: optional YAML config file
     :param sets: ``key=value`` strings (``--set``)
     :param fields: explicit values (``None`` values are ignored)
-    :return: a validated :class:`TrainConfig`
+    :return: the validated, resolved :class:`TrainConfig`
+    :raises ConfigError: a bad key or value, a malformed file, an unknown env
+    """
+    from gsrl.resolve import resolve_config
+
+    return resolve_config(user_config(file, sets, **fields))
+
+
+def user_config(file: str | Path | None = None, sets: list[str] | None = None,
+                **fields: Any) -> TrainConfig:
+    """What the user set, as :func:`build_config` layers it, with every key the user left
+    out still empty (not resolved against the env).
+
+    :raises ConfigError: a bad key or value, a malformed file
     """
     config = TrainConfig()
-    given: set[str] = set()
     if file is not None:
-        data = load_yaml(file)
-        config = apply_overrides(config, data)
-        given |= _dotted_keys(data)
+        config = apply_overrides(config, load_yaml(file))
     explicit = {k: v for k, v in fields.items() if v is not None}
     if explicit:
         config = apply_overrides(config, explicit)
     if sets:
-        parsed = parse_set_options(sets)
-        config = apply_overrides(config, parsed)
-        given |= set(parsed)
-    config = resolve_maze(config)
-    return apply_variant(config.validate(), given).validate()
-
-
-def apply_variant(config: TrainConfig, given: set[str] | frozenset[str] = frozenset()
-                  ) -> TrainConfig:
-    """Apply the ``gsrl.variant`` preset to every GSRL key not in ``given`` (explicit keys win).
-
-    :param config: a validated configuration
-    :param given: dotted keys the user set explicitly (e.g. ``{"gsrl.n_groups"}``)
-    """
-    preset = {k: v for k, v in VARIANTS[config.gsrl.variant].items()
-              if f"gsrl.{k}" not in given}
-    return apply_overrides(config, {"gsrl": preset}) if preset else config
-
-
-def _dotted_keys(data: dict[str, Any], prefix: str = "") -> set[str]:
-    keys: set[str] = set()
-    for k, v in data.items():
-        if isinstance(v, dict):
-            keys |= _dotted_keys(v, f"{prefix}{k}.")
-        else:
-            keys.add(f"{prefix}{k}")
-    return keys
+        config = apply_overrides(config, parse_set_options(sets))
+    return resolve_maze(config).validate()
 
 
 def config_help() -> list[tuple[str, str, str]]:
-    """``(key, default, help)`` for every config key, from the field docstrings' defaults."""
+    """``(key, default, help)`` for every config key, from the field docstrings' defaults
+    (``(recipe)``: the env's recipe sets it, ``gsrl envs`` shows the recipes)."""
     rows: list[tuple[str, str, str]] = []
     docs = _field_docs()
 
     def walk(obj: Any, prefix: str) -> None:
         for f in dataclasses.fields(obj):
             value = getattr(obj, f.name)
+            key = f"{prefix}{f.name}"
             if dataclasses.is_dataclass(value):
-                walk(value, f"{prefix}{f.name}.")
+                walk(value, f"{key}.")
+                continue
+            if value is None and prefix == "gsrl.":    # the default variant's value
+                shown = repr(GSRL_DEFAULTS[f.name])
+            elif value is None:
+                shown = "(recipe)"
             else:
-                rows.append((f"{prefix}{f.name}", repr(_plain(value)),
-                             docs.get(f"{prefix}{f.name}", "")))
+                shown = repr(_plain(value))
+            rows.append((key, shown, docs.get(key, "")))
 
     walk(TrainConfig(), "")
     return rows

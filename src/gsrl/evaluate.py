@@ -25,6 +25,7 @@ from gsrl.baselines.map import planner_from_config, saved_pool_source
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
 from gsrl.envs.presets import get_preset, make_env
 from gsrl.proposers.base import EnvGoalProposer
+from gsrl.resolve import resolve_config
 from gsrl.sb3.agents import ALGO_CLASSES, value_function
 from gsrl.sb3.her_update import sparse_reward_levels
 from gsrl.sb3.normalize import (
@@ -110,7 +111,7 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
     :raises ConfigError: not a run directory, no model, a missing or unfitting normaliser
     """
     config = load_run_config(run_dir)
-    config = config.with_her_backbone(get_preset(config.env).her_backbone)  # as gsrl train did
+    config = resolve_config(config)   # as gsrl train did (a no-op on a resolved config.yaml)
     checkpoint = Path(run_dir) / "model.zip"
     if not checkpoint.is_file():
         raise ConfigError(f"{str(run_dir)!r} has no checkpoint (model.zip)")

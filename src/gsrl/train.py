@@ -40,12 +40,12 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from gsrl.agent import Agent, make_agent
-from gsrl.config import ConfigError, TrainConfig, apply_overrides
-from gsrl.envs.presets import get_preset, make_env
+from gsrl.config import ConfigError, TrainConfig
+from gsrl.envs.presets import make_env
 from gsrl.plotting import plot_learning_curve
+from gsrl.resolve import resolve_config
 from gsrl.run_dirs import check_env_id, check_run_dir
 from gsrl.run_state import RunCheckpointer, restore_run, signal_name
-from gsrl.sb3.agents import resolve_backbone
 from gsrl.sb3.callbacks import (
     EVAL_STREAM,
     EpisodeStatsCallback,
@@ -107,47 +107,17 @@ def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
     return path
 
 
-def resolve_env_settings(config: TrainConfig) -> TrainConfig:
-    """``config`` with the env preset's ``|A|`` (``gsrl.max_degree=0``: the preset's) and
-    backbone (unset ``normalize``, ``target_clip``, ``action_l2``: the preset's), after
-    checking that the discretiser's goal bounds are known: the config's ``goal_low`` /
-    ``goal_high``, else the preset's (an env gsrl cannot infer them for has none).
-
-    :raises ConfigError: bounds needed (a graph, or GoalGAN) but unknown, or of the wrong size
-    """
-    preset = get_preset(config.env)
-    if config.goal_low and len(config.goal_low) != preset.goal_dim:
-        raise ConfigError(f"goal_low/goal_high have {len(config.goal_low)} values; the goals of "
-                          f"{config.env} have {preset.goal_dim}")
-    needs_bounds = config.algo in ("gsrl", "goalgan") or config.graph_stats
-    if needs_bounds and not (config.goal_low or preset.goal_low):
-        hint = "" if config.algo in ("gsrl", "goalgan") else " (or --set graph_stats=false)"
-        raise ConfigError(f"gsrl cannot infer the goal-space bounds of {config.env} for the "
-                          f"discretiser; give them: --set goal_low=... --set goal_high=... "
-                          f"({preset.goal_dim} numbers each){hint}")
-    if config.gsrl.max_degree == 0 and preset.max_degree != 0:
-        config = apply_overrides(config, {"gsrl": {"max_degree": preset.max_degree}})
-    return config.with_her_backbone(preset.her_backbone)
-
-
 def episode_length(config: TrainConfig, evaluation: bool = False) -> dict[str, Any]:
-    """``make_env`` kwargs for the config's episode length: ``{"max_episode_steps": n}`` when
-    ``train_episode_steps`` / ``eval_episode_steps`` is set, else none (the preset's)."""
+    """``make_env`` kwargs for the resolved config's episode length."""
     steps = config.eval_episode_steps if evaluation else config.train_episode_steps
-    return {"max_episode_steps": steps} if steps > 0 else {}
+    return {"max_episode_steps": steps} if steps else {}
 
 
 def build_agent(config: TrainConfig) -> Agent:
-    """The agent of ``config`` on its env, with the discretiser bounds (the config's, else the
-    env preset's), per-dimension K, step size and cell mode of the env preset."""
-    preset = get_preset(config.env)
-    config = resolve_env_settings(config)
-    low = config.goal_low or preset.goal_low or None
-    high = config.goal_high or preset.goal_high or None
-    return make_agent(lambda: make_env(config.env, **episode_length(config)), config,
-                      goal_low=low, goal_high=high,
-                      max_step=preset.max_step, exact_cells=preset.exact_cells,
-                      bins=preset.bins)
+    """The agent of ``config`` on its env: :func:`gsrl.agent.make_agent` with the env id, which
+    resolves the configuration (:func:`gsrl.resolve.resolve_config`) and takes the
+    discretiser bounds, per-dimension K, step size and cell mode from the env preset."""
+    return make_agent(config.env, config)
 
 
 def make_eval_env(config: TrainConfig, agent: Agent | None = None,
@@ -202,17 +172,13 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     :raises RunStopped: SIGINT/SIGTERM arrived (a checkpoint was written first), or a NaN/inf
         in an observation, reward, loss or parameter (named, with its step)
     """
-    config.validate()
+    config = resolve_config(config)
     check_env_id(config.env)
-    config = resolve_env_settings(config)
     ckpt = None
     if resume:
         path = Path(run_dir)
         try:
-            expect = run_identity(config)
-            if config.backbone == "auto":   # resolved when the env is built
-                expect.pop("backbone")
-            ckpt = find_checkpoint(path, expect=expect)
+            ckpt = find_checkpoint(path, expect=run_identity(config))
         except CheckpointError as exc:
             raise ConfigError(str(exc)) from None
         if ckpt.step >= config.steps:
@@ -225,7 +191,7 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
 
     agent = build_agent(config)   # bad settings fail here, before anything is written
     model, env = agent.model, agent.env
-    config = apply_overrides(config, {"backbone": resolve_backbone(config, env.action_space)})
+    config = agent.config
     if announce is not None:
         announce()
     if ckpt is None:

@@ -39,6 +39,7 @@ __all__ = [
     "ROBOTICS_PRESETS",
     "EnvPreset",
     "available_presets",
+    "builtin_preset",
     "custom_maze_id",
     "episode_steps",
     "get_preset",
@@ -86,10 +87,8 @@ class EnvPreset:
         defaults, inferred at run time; :func:`make_env` adds
         :class:`~gsrl.envs.robotics.generic.GoalEnvAdapter`. Goal bounds may be ``()``
         (unknown: the run's config must give them).
-    :param her_backbone: the backbone keys a run leaves unset (``normalize``, ``target_clip``,
-        ``action_l2``) take the HER benchmark's values (``True``) or SB3's plain DDPG
-        (``False``: the built-in mazes, where the HER benchmark's parts measured slower;
-        ``docs/results/backbone_ufar``).
+    :param recipe: the recipe family this env trains with (:data:`gsrl.envs.recipes.FAMILIES`:
+        ``maze``, ``fetch``, ``ant``, ``generic``)
     """
 
     env_id: str
@@ -109,7 +108,7 @@ class EnvPreset:
     kwargs: Mapping[str, Any] = field(default_factory=dict)
     gym_id: str = ""
     generic: bool = False
-    her_backbone: bool = True
+    recipe: str = "generic"
 
     def __post_init__(self) -> None:
         if self.goal_dim == 0:
@@ -180,7 +179,7 @@ def maze_preset(family: str, name: str, layout: MazeLayout, far: bool,
             discrete_actions=False,
             max_step=1.0,
             exact_cells=False,
-            her_backbone=False,
+            recipe="maze",
             **extra,
         )
     gx, gy = int(layout.far_goal[0]), int(layout.far_goal[1])
@@ -196,7 +195,7 @@ def maze_preset(family: str, name: str, layout: MazeLayout, far: bool,
         discrete_actions=True,
         max_step=1.0,
         exact_cells=True,
-        her_backbone=False,
+        recipe="maze",
         **extra,
     )
 
@@ -230,6 +229,7 @@ _ANT_COMMON: dict[str, Any] = {
     "max_degree": -1,
     "exact_cells": False,
     "entry_point": _ANT,
+    "recipe": "ant",
 }
 _FETCH_COMMON: dict[str, Any] = {
     "train_episode_steps": TRAIN_EPISODE_STEPS,
@@ -247,6 +247,7 @@ _FETCH_COMMON: dict[str, Any] = {
     "max_step": 0.03,
     "max_degree": -1,
     "exact_cells": False,
+    "recipe": "fetch",
 }
 
 ROBOTICS_PRESETS: dict[str, EnvPreset] = {
@@ -409,6 +410,18 @@ def get_preset(env_id: str) -> EnvPreset:
     hint = ("any registered Gymnasium-Robotics GoalEnv id also works" if available else
             "the mujoco extra adds the MuJoCo tasks and Gymnasium-Robotics ids")
     raise KeyError(f"no gsrl preset for env id {env_id!r}; known ids: {known} ({hint})")
+
+
+def builtin_preset(gym_id: str) -> EnvPreset | None:
+    """The preset whose Gymnasium id is ``gym_id`` (a built-in maze, or one of the paper's
+    MuJoCo tasks with the ``mujoco`` extra), else ``None`` (any other env: no recipe of its own).
+
+    :param gym_id: ``env.spec.id`` of a made env, e.g. ``"PointMaze-U-Far"``, ``"gsrl/FetchPush"``
+    """
+    for preset in available_presets().values():
+        if preset.gym_id == gym_id:
+            return preset
+    return None
 
 
 def make_env(

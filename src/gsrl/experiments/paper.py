@@ -7,6 +7,7 @@ with a clear message; the rest of the preset runs. ``--full`` switches to the pa
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from rich.console import Console
@@ -43,7 +44,8 @@ def reproduce(name: str, full: bool = False, out: str | Path | None = None,
               backend: str = "local", workers: int | None = None, address: str | None = None,
               seeds: int | None = None, steps: int | None = None,
               console: Console | None = None, storage: str | None = None,
-              max_retries: int = DEFAULT_MAX_RETRIES) -> SweepResult:
+              max_retries: int = DEFAULT_MAX_RETRIES, config_file: str | Path | None = None,
+              sets: Sequence[str] = ()) -> SweepResult:
     """Run preset ``name`` (resumable like any sweep).
 
     :param name: a key of :data:`REPRODUCE`
@@ -57,6 +59,8 @@ def reproduce(name: str, full: bool = False, out: str | Path | None = None,
     :param console: where to print
     :param storage: Ray backend: where runs checkpoint (:func:`gsrl.experiments.sweep.compare`)
     :param max_retries: Ray backend: retries of a task whose worker or node died
+    :param config_file: YAML config applied to every run (e.g. ``recipe: paper``)
+    :param sets: ``key=value`` overrides for every run, after the preset's own
     :raises ConfigError: unknown preset, or none of its algorithms exists
     """
     con = console or Console(highlight=False, soft_wrap=True)
@@ -76,20 +80,23 @@ def reproduce(name: str, full: bool = False, out: str | Path | None = None,
         raise ConfigError(f"reproduce {name}: none of its algorithms ({', '.join(preset.algos)})"
                           " is available")
     algo_sets = [s for s in preset.algo_sets if s.partition(":")[0] in labels]
-    sets = [*preset.sets, *(preset.full_sets if full else ())]
+    all_sets = [*preset.sets, *(preset.full_sets if full else ()), *sets]
     n_seeds = seeds if seeds is not None else (preset.full_seeds if full else preset.seeds)
     n_steps = steps if steps is not None else (preset.full_steps if full else preset.steps)
     target = Path(out) if out is not None else (
         DEFAULT_ROOT / (f"{preset.out_name}-full" if full else preset.out_name))
     con.print(f"gsrl reproduce {name}: {preset.what}", markup=False)
-    budget = f"{n_seeds} seeds x {n_steps} steps (--full)" if full else preset.budget
+    shown_steps = "the recipe's" if n_steps is None else n_steps
+    budget = f"{n_seeds} seeds x {shown_steps} steps (--full)" if full else preset.budget
     if not full and (seeds is not None or steps is not None):
-        budget = f"{n_seeds} seeds x {n_steps} steps (overridden; preset: {preset.budget})"
+        budget = (f"{n_seeds} seeds x {shown_steps} steps (overridden; preset: "
+                  f"{preset.budget})")
     con.print(f"  budget: {budget}", markup=False)
     for note in preset.notes:
         con.print(f"  note: {note}", markup=False)
-    result = compare(preset.envs, labels, n_seeds, target, steps=n_steps, sets=sets,
-                     algo_sets=algo_sets, backend=backend, workers=workers, address=address,
+    result = compare(preset.envs, labels, n_seeds, target, steps=n_steps, sets=all_sets,
+                     algo_sets=algo_sets, config_file=config_file, backend=backend,
+                     workers=workers, address=address,
                      title=f"gsrl reproduce {name}: {preset.what}", console=con,
                      storage=storage, max_retries=max_retries)
     focus = {"asymptote": "the asymptote column of summary.md (Table 1 format: mean ± std)",

@@ -38,6 +38,7 @@ class ReproducePreset:
     :param full_seeds: ``--full`` seeds
     :param full_sets: extra overrides with ``--full``
     :param budget: what the default costs on the 2-core machine
+    :param full_budget: what ``--full`` costs there (empty: not stated)
     :param out: default sweep directory name (presets sharing runs share it)
     :param focus: which table answers the question (shown after the run)
     """
@@ -48,12 +49,13 @@ class ReproducePreset:
     algos: tuple[str, ...]
     algo_sets: tuple[str, ...] = ()
     sets: tuple[str, ...] = ()
-    steps: int = 30_000
+    steps: int | None = 30_000
     seeds: int = 3
-    full_steps: int = 100_000
+    full_steps: int | None = 100_000
     full_seeds: int = 10
     full_sets: tuple[str, ...] = ("eval_episodes=100",)
     budget: str = ""
+    full_budget: str = ""
     out: str = ""
     focus: str = "summary"
     notes: tuple[str, ...] = field(default_factory=tuple)
@@ -66,23 +68,33 @@ class ReproducePreset:
 
 _EVAL = ("eval_freq=2500",)  # 12 points on a 30k curve (the config default is 5000)
 _BASELINES = ("gsrl", "her", "cher", "goalgan", "map")  # Fig. 6's methods
-_ROBOT_NOTE = ("the default budget is a smoke-scale run of the whole pipeline on a MuJoCo "
-               "task, far from the paper's asymptotes; --full is 10 seeds x 1M steps with "
-               "100 evaluation episodes every 25k steps: about 3 days per figure on a 2-core "
-               "machine (measured rates in docs/experiments.md), a job for --backend ray",)
-_ROBOT_FULL = ("eval_episodes=100", "eval_freq=25000")  # 500-step evaluation episodes
+_ROBOT_FULL = ("eval_episodes=100",)
 
 
-def _robotic(name: str, what: str, env: str, budget: str) -> ReproducePreset:
-    """A Fig. 6 panel on a MuJoCo task: the five methods, smoke-scale default, 1M-step --full."""
+def _robotic(name: str, what: str, env: str, budget: str, full_budget: str,
+             note: str) -> ReproducePreset:
+    """A Fig. 6 panel on a MuJoCo task: the five methods on the env's recipe (its settings,
+    step budget and evaluation frequency: ``gsrl envs ENV``); ``--full``: 10 seeds and 100
+    evaluation episodes per point. ``--set recipe=paper`` runs the paper's F.3 settings."""
     return ReproducePreset(
-        name=name, what=what, envs=(env,), algos=_BASELINES, sets=("eval_freq=5000",),
-        steps=20_000, seeds=2, full_steps=1_000_000, full_sets=_ROBOT_FULL, notes=_ROBOT_NOTE,
-        budget=f"5 algos x 2 seeds x 20k steps = 200k env steps: {budget}")
+        name=name, what=what, envs=(env,), algos=_BASELINES, steps=None, seeds=2,
+        full_steps=None, full_sets=_ROBOT_FULL, budget=budget, full_budget=full_budget,
+        notes=(note,))
 
 
-_ANT_BUDGET = "~12 min (estimated from the measured AntMaze rates)"
-_FETCH_BUDGET = "~14 min (FetchPush measured 8 ms per env step with evaluations, 2 runs at a time)"
+# FetchPush's recipe: 500k steps; the sweeps measured 17 ms per env step with two runs side by
+# side (docs/results/fetchpush_gsrl_w2): 2.4 h per pair of runs
+_FETCH_BUDGET = ("5 algos x 2 seeds x the recipe's 500k steps = 5M env steps: about 12 h with "
+                 "2 workers (17 ms per env step, two runs side by side)")
+_FETCH_FULL = "5 algos x 10 seeds x 500k steps: about 2.5 days with 2 workers"
+_FETCH_NOTE = ("the recipe learns FetchPush: HER reached 0.5 at 400k, GSRL at 150k (2 of 2 "
+               "seeds, docs/results/fetchpush_gsrl_w2); --set recipe=paper: the paper's "
+               "settings, under which HER stays at chance for 500k")
+_ANT_BUDGET = ("5 algos x 2 seeds x the recipe's 100k steps = 1M env steps: about 1-1.5 h with 2 "
+               "workers (estimated from the measured AntMaze rates)")
+_ANT_FULL = "5 algos x 10 seeds x 100k steps: about 5-7 h with 2 workers"
+_ANT_NOTE = ("no recipe is known yet under which a method learns AntMaze here: at the recipe's "
+             "100k steps HER and GSRL stay at 0.0 (docs/results/antmaze_ufar_partial)")
 
 HARD_BUDGET = ("8 algos x 2 envs x 3 seeds x 50k steps = 2.4M env steps: about 2.5-3 h "
                "(measured rates in docs/results/issue11_hard)")
@@ -144,18 +156,18 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         budget="6 algos x 3 seeds x 30k steps = 540k env steps: 20-32 min (5 algos took 34 "
                "min while the machine was shared)"),
     _robotic("fig6b", "Fig. 6(b): AntMaze (AntMaze-U), GSRL vs the baselines", "AntMaze-U",
-             _ANT_BUDGET),
+             _ANT_BUDGET, _ANT_FULL, _ANT_NOTE),
     _robotic("fig6c", "Fig. 6(c): FetchPush, GSRL vs the baselines", "FetchPush",
-             _FETCH_BUDGET),
+             _FETCH_BUDGET, _FETCH_FULL, _FETCH_NOTE),
     _robotic("fig6d", "Fig. 6(d): FetchPush with obstacle, GSRL vs the baselines",
-             "FetchPush-Obstacle", _FETCH_BUDGET),
+             "FetchPush-Obstacle", _FETCH_BUDGET, _FETCH_FULL, _FETCH_NOTE),
     ReproducePreset(
         name="fig6e", what="Fig. 6(e): maze sizes SMALL / MEDIUM / LARGE, GSRL vs HER",
         envs=("PointMaze-S", "PointMaze-M", "PointMaze-L"), algos=("gsrl", "gsrl[paper]", "her"),
         sets=_EVAL, steps=30_000, seeds=3, full_steps=200_000,
         budget="3 envs x 3 algos x 3 seeds x 30k steps = 810k env steps: 30-48 min"),
     _robotic("fig6f", "Fig. 6(f): AntMaze with obstacle (AntMaze-U-Obstacle), GSRL vs the "
-             "baselines", "AntMaze-U-Obstacle", _ANT_BUDGET),
+             "baselines", "AntMaze-U-Obstacle", _ANT_BUDGET, _ANT_FULL, _ANT_NOTE),
     ReproducePreset(
         name="fig6g", what="Fig. 6(g): group division NOGroup, UNCERT2/3/4, NEIGH3",
         envs=("PointMaze-U",), algos=_GROUP_LABELS, algo_sets=_GROUP_SETS, sets=_EVAL,

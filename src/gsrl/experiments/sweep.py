@@ -112,7 +112,8 @@ def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 def config_differences(recorded: dict[str, Any], planned: dict[str, Any]) -> list[str]:
     """``key: old -> new`` for keys present in both configs whose values differ (keys only one
     side knows, e.g. added by a newer gsrl, and :data:`IGNORED_FOR_RESUME` are not compared).
-    ``backbone`` ``auto`` matches whatever it resolved to."""
+    ``backbone`` ``auto`` and a key recorded empty (a plan written before configurations were
+    resolved) match whatever they resolve to."""
     a, b = _flatten(recorded), _flatten(planned)
     diffs = []
     for key in sorted(set(a) & set(b)):
@@ -120,6 +121,8 @@ def config_differences(recorded: dict[str, Any], planned: dict[str, Any]) -> lis
             continue
         if key == "backbone" and "auto" in (a[key], b[key]):
             continue
+        if a[key] is None or (key.endswith("_episode_steps") and a[key] == 0):
+            continue   # recorded unresolved (left to the env's recipe): matches what it resolves to
         diffs.append(f"{key}: {a[key]!r} -> {b[key]!r}")
     return diffs
 

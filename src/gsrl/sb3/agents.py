@@ -171,7 +171,11 @@ def make_model(config: TrainConfig, env: VecEnv,
     :param reward_levels: ``(failure, success)`` rewards of the env, for the TD-target bounds
         (``config.target_clip``)
     """
-    config = config.with_her_backbone(True)   # keys left unset: the HER benchmark's
+    from gsrl.resolve import unset_keys
+
+    if unset_keys(config):
+        raise ConfigError(f"make_model needs a resolved config (gsrl.resolve.resolve_config); "
+                          f"unset: {', '.join(unset_keys(config))}")
     backbone = resolve_backbone(config, env.action_space)
     if config.target_update != "step" and backbone not in ("ddpg", "td3"):
         raise ConfigError(f"target_update={config.target_update} needs backbone ddpg or td3 "

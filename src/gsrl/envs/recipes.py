@@ -1,0 +1,143 @@
+"""Training recipes: the settings under which each built-in env is trained, as data.
+
+RL Zoo ships its tuned hyper-parameters per env (``hyperparams/her.yml``); gsrl does the same.
+Every env preset names a recipe *family* (:attr:`gsrl.envs.presets.EnvPreset.recipe`), and each
+family has two recipes:
+
+- ``default``: the settings measured to learn on that family here (what ``gsrl train --env X``
+  runs with nothing else given);
+- ``paper``: the paper's App. F.2/F.3 settings (200-step training and 500-step evaluation
+  episodes, 50 updates of batch 256 per episode, Adam 5e-4, polyak 0.98 after every update,
+  random actions 0.2), kept so that a reproduction can show both.
+
+A recipe is a mapping of :class:`~gsrl.config.TrainConfig` keys. A user's config file or
+``--set`` overrides it key by key; keys a recipe leaves out come from :data:`BASE`, and the
+episode lengths a recipe leaves out are the env preset's (F.2's 200 / 500, longer for a custom
+maze with a longer corridor). :func:`gsrl.resolve.resolve_config` applies all of this.
+
+Each family also carries its measured result, one line, shown by ``gsrl envs``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any
+
+__all__ = ["BASE", "FAMILIES", "RECIPE_KEYS", "RECIPE_NAMES", "RecipeFamily", "recipe"]
+
+PAPER_UPDATES: Mapping[str, Any] = MappingProxyType({
+    "gradient_steps": 50,        # F.3: 50 batches after each trajectory
+    "batch_size": 256,           # F.3
+    "learning_rate": 5e-4,       # F.3: Adam 5e-4
+    "tau": 0.02,                 # F.3: polyak 0.98 ...
+    "target_update": "step",     # ... after every gradient step (SB3's update)
+    "random_action_prob": 0.2,   # F.3
+    "action_noise": 0.2,         # F.3: Gaussian 0.2
+    "gamma": 0.98,               # the HER benchmark's
+})
+"""The paper's update schedule and exploration noise (App. F.3)."""
+
+HER_BACKBONE: Mapping[str, Any] = MappingProxyType({
+    "normalize": True, "target_clip": True, "action_l2": 1.0})
+"""The HER benchmark's input normaliser, TD-target clipping and action L2 penalty."""
+
+PLAIN_BACKBONE: Mapping[str, Any] = MappingProxyType({
+    "normalize": False, "target_clip": False, "action_l2": 0.0})
+"""SB3's plain DDPG: raw inputs, no TD-target clipping, no action penalty."""
+
+BASE: Mapping[str, Any] = MappingProxyType({
+    **PAPER_UPDATES, **HER_BACKBONE,
+    "steps": 100_000, "eval_freq": 5000, "checkpoint_every": 10_000,
+})
+"""Every recipe key's value where a recipe does not set it (and for an env without a recipe
+of its own: any other Gymnasium-Robotics GoalEnv id, or an env object given to
+:func:`gsrl.agent.make_agent`)."""
+
+EPISODE_KEYS = ("train_episode_steps", "eval_episode_steps")
+"""Recipe keys whose fallback is the env preset's value, not :data:`BASE`."""
+
+RECIPE_KEYS: tuple[str, ...] = (*BASE, *EPISODE_KEYS)
+"""The :class:`~gsrl.config.TrainConfig` keys a recipe sets: unset (``None``) in a config until
+it is resolved."""
+
+RECIPE_NAMES = ("default", "paper")
+"""The recipes of every family (the config key ``recipe``)."""
+
+
+@dataclass(frozen=True)
+class RecipeFamily:
+    """The recipes of one kind of env and what they were measured to do.
+
+    :param name: the family's name (an :class:`~gsrl.envs.presets.EnvPreset` names it)
+    :param default: the settings measured to learn here (keys of :data:`RECIPE_KEYS`)
+    :param paper: the paper's settings (App. F.2/F.3)
+    :param result: the default recipe's measured result, one line with its results folder
+    """
+
+    name: str
+    default: Mapping[str, Any]
+    paper: Mapping[str, Any]
+    result: str
+
+    def __post_init__(self) -> None:
+        for which in (self.default, self.paper):
+            unknown = set(which) - set(RECIPE_KEYS)
+            if unknown:
+                raise ValueError(f"recipe {self.name}: not recipe keys: {sorted(unknown)}")
+
+
+_MAZE = {**PAPER_UPDATES, **PLAIN_BACKBONE,
+         "steps": 100_000, "eval_freq": 5000, "checkpoint_every": 10_000}
+
+# FetchPush with the HER code's settings at two MPI workers' sample throughput, in one process
+# (docs/results/fetchpush_her_w2, docs/results/fetchpush_gsrl_w2).
+_FETCH = {
+    "train_episode_steps": 50,   # the env's own episode length (F.2: 200)
+    "eval_episode_steps": 50,    # success at the last of 50 steps (F.2: 500)
+    "gradient_steps": 10,        # per 50-step episode (2 workers: 40 updates per 4 episodes) ...
+    "batch_size": 512,           # ... each averaging 2 x 256 samples
+    "learning_rate": 1e-3,       # Adam 1e-3, as the HER code (F.3: 5e-4)
+    "tau": 0.0125,               # (1 - 0.0125)^4 ~ 0.95: the HER code's polyak once per 4 episodes
+    "target_update": "phase",    # the target networks move once per episode, after its updates
+    "random_action_prob": 0.3,   # the HER code's (F.3: 0.2)
+    "action_noise": 0.2,
+    "gamma": 0.98,
+    **HER_BACKBONE,
+    "steps": 500_000,
+    "eval_freq": 25_000,
+    "checkpoint_every": 50_000,
+}
+
+FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
+    "maze": RecipeFamily(
+        "maze", default=_MAZE, paper=_MAZE,
+        result="GSRL 0.9 on PointMaze-U at 5k-10k steps with planning, 20k with the policy "
+               "alone (docs/results/issue11_depth/make_train)"),
+    "fetch": RecipeFamily(
+        "fetch", default=_FETCH,
+        paper={**PAPER_UPDATES, **HER_BACKBONE,
+               "steps": 500_000, "eval_freq": 25_000, "checkpoint_every": 50_000},
+        result="FetchPush: 0.5 eval success at 400k (HER) and 150k (GSRL), 2/2 seeds; the paper "
+               "recipe stays at chance for 500k (docs/results/fetchpush_gsrl_w2)"),
+    "ant": RecipeFamily(
+        "ant", default=BASE, paper=BASE,
+        result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps "
+               "(docs/results/antmaze_ufar_partial)"),
+    "generic": RecipeFamily(
+        "generic", default=BASE, paper=BASE,
+        result="not measured (the paper's updates with the HER benchmark's backbone)"),
+})
+"""Every recipe family by name."""
+
+
+def recipe(family: str, name: str) -> Mapping[str, Any]:
+    """The settings of recipe ``name`` (``default`` or ``paper``) of ``family``.
+
+    :raises KeyError: unknown family or recipe name
+    """
+    fam = FAMILIES[family]
+    if name not in RECIPE_NAMES:
+        raise KeyError(name)
+    return fam.default if name == "default" else fam.paper

@@ -1,0 +1,137 @@
+"""One resolution path: the Python API and the CLI build the same run from the same settings."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import gymnasium as gym
+import pytest
+import yaml
+
+from cli_helpers import gsrl_here
+from gsrl.agent import make_agent
+from gsrl.config import GSRLConfig, TrainConfig, build_config, load_yaml, user_config
+from gsrl.envs.presets import make_env, robotics_available
+from gsrl.envs.recipes import BASE, FAMILIES, RECIPE_KEYS
+from gsrl.resolve import is_resolved, resolve_config, unset_keys
+from gsrl.train import train
+
+TINY = {"steps": 600, "learning_starts": 200, "gradient_steps": 2, "batch_size": 16,
+        "net_arch": (16, 16), "eval_freq": 300, "eval_episodes": 2, "eval_envs": 2,
+        "threads": 1, "progress_bar": False, "checkpoint_every": 0, "map_episodes": ()}
+
+
+def _sets(settings: dict) -> list[str]:
+    return [f"{k}={','.join(map(str, v)) if isinstance(v, tuple) else v}"
+            for k, v in settings.items()]
+
+
+def test_a_variant_set_in_python_resolves_as_on_the_command_line() -> None:
+    """``TrainConfig(gsrl=GSRLConfig(variant="paper"))`` is the paper's algorithm, as
+    ``--set gsrl.variant=paper`` is: every beyond-the-paper key at its paper value."""
+    api = resolve_config(TrainConfig(gsrl=GSRLConfig(variant="paper")))
+    cli = build_config(None, ["gsrl.variant=paper"])
+    assert api == cli
+    assert (api.gsrl.certainty, api.gsrl.depth, api.gsrl.waypoint_hops) == ("degree", 0.0, 0)
+    # a key given explicitly beats the variant's
+    mixed = resolve_config(TrainConfig(gsrl=GSRLConfig(variant="paper", certainty="good_turing")))
+    assert mixed.gsrl.certainty == "good_turing" and mixed.gsrl.depth == 0.0
+
+
+@pytest.mark.parametrize("env_id", ["PointMaze-U-Far", "GridMaze-U"])
+def test_api_and_cli_resolve_to_the_same_config(env_id: str) -> None:
+    settings = {"env": env_id, "algo": "gsrl", "seed": 3, **TINY}
+    cli = build_config(None, _sets(settings))
+    api = resolve_config(TrainConfig(**settings))
+    agent = make_agent(env_id, TrainConfig(**{k: v for k, v in settings.items() if k != "env"}))
+    assert cli == api == agent.config
+    assert is_resolved(cli) and unset_keys(TrainConfig()) and not unset_keys(cli)
+    assert resolve_config(cli) == cli   # resolving twice changes nothing
+
+
+def _progress(run_dir: Path) -> list[dict[str, str]]:
+    with (run_dir / "progress.csv").open() as f:
+        return [{k: v for k, v in row.items() if not k.startswith("time/")}
+                for row in csv.DictReader(f)]
+
+
+@pytest.mark.parametrize("env_id", ["PointMaze-U", "GridMaze-U"])
+def test_api_and_cli_train_the_identical_run(env_id: str, tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """``gsrl train`` and :func:`gsrl.train.train` on a dataclass give the same config.yaml and
+    the same progress.csv, row for row (wall-clock columns aside)."""
+    settings = {"env": env_id, "algo": "gsrl", "seed": 1, **TINY}
+    p = gsrl_here(capsys, "train", "--run-dir", str(tmp_path / "cli"),
+                  *[a for s in _sets(settings) for a in ("--set", s)])
+    assert p.returncode == 0, p.stderr
+    train(TrainConfig(**settings), tmp_path / "api", echo=False)
+    recorded = [load_yaml(tmp_path / d / "config.yaml") for d in ("cli", "api")]
+    assert recorded[0] == recorded[1]
+    rows = [_progress(tmp_path / d) for d in ("cli", "api")]
+    assert len(rows[0]) >= 2 and rows[0] == rows[1]
+
+
+def test_config_yaml_records_what_ran(tmp_path: Path) -> None:
+    """No key is left empty or at a 0-means-the-env's value in a run's config.yaml."""
+    train(TrainConfig(env="PointMaze-U", algo="her", **TINY), tmp_path / "run", echo=False)
+    text = (tmp_path / "run" / "config.yaml").read_text()
+    data = yaml.safe_load(text)
+    assert data["train_episode_steps"] == 200 and data["eval_episode_steps"] == 500
+    assert data["backbone"] == "ddpg" and data["normalize"] is False
+    assert data["gsrl"]["certainty"] == "good_turing" and data["gsrl"]["n_groups"] == 3
+    assert data["goal_low"] == [0.0, 0.0] and data["goal_high"] == [15.0, 15.0]
+    assert is_resolved(user_config(tmp_path / "run" / "config.yaml"))
+
+
+def test_recipe_keys_are_overridden_one_by_one() -> None:
+    config = build_config(None, ["env=PointMaze-U", "learning_rate=0.002"])
+    assert config.learning_rate == 0.002
+    assert config.gradient_steps == 50 and config.batch_size == 256   # the rest: the recipe's
+    assert set(RECIPE_KEYS) == {*BASE, "train_episode_steps", "eval_episode_steps"}
+
+
+def test_an_old_config_yaml_with_zero_episode_steps_resolves(tmp_path: Path) -> None:
+    """Run directories written before configurations were resolved say 0 for "the preset's"."""
+    old = tmp_path / "config.yaml"
+    old.write_text("env: PointMaze-U-Far\ntrain_episode_steps: 0\neval_episode_steps: 0\n"
+                   "normalize: null\n")
+    config = build_config(old)
+    assert (config.train_episode_steps, config.eval_episode_steps) == (200, 500)
+    assert config.normalize is False
+
+
+@pytest.mark.skipif(not robotics_available(), reason="needs the mujoco extra")
+def test_fetchpush_with_nothing_else_is_the_recipe_measured_to_learn() -> None:
+    """``gsrl train --env FetchPush`` runs the settings under which HER and GSRL learned it
+    (the former examples/configs/fetchpush.yaml plus its 500k budget); the paper's F.3 settings
+    stay available as ``recipe=paper``."""
+    config = build_config(None, ["env=FetchPush"])
+    assert (config.train_episode_steps, config.eval_episode_steps) == (50, 50)
+    assert (config.gradient_steps, config.batch_size, config.learning_rate) == (10, 512, 1e-3)
+    assert (config.tau, config.target_update, config.random_action_prob) == (0.0125, "phase", 0.3)
+    assert (config.steps, config.eval_freq, config.checkpoint_every) == (500_000, 25_000, 50_000)
+    assert (config.normalize, config.target_clip, config.action_l2) == (True, True, 1.0)
+    paper = build_config(None, ["env=FetchPush", "recipe=paper"])
+    assert (paper.train_episode_steps, paper.gradient_steps, paper.learning_rate) == (200, 50,
+                                                                                       5e-4)
+    assert build_config(None, ["env=FetchPush-Obstacle"]).gradient_steps == 10
+
+
+@pytest.mark.skipif(not robotics_available(), reason="needs the mujoco extra")
+def test_make_agent_refuses_an_env_object_without_the_recipes_episode_length() -> None:
+    from gsrl.config import ConfigError
+
+    with pytest.raises(ConfigError, match="FetchPush trains 50-step episodes"):
+        make_agent(lambda: make_env("FetchPush"), TrainConfig(algo="her"))
+
+
+def test_an_env_gsrl_has_no_preset_for_takes_the_generic_recipe() -> None:
+    """An env object of a user's own id: its own episode length and bounds, the generic recipe
+    (the paper's updates with the HER benchmark's backbone)."""
+    env = gym.make("PointMaze", max_episode_steps=123)   # the family id: no preset of its own
+    agent = make_agent(env, TrainConfig(algo="her", **{**TINY, "map_episodes": ()}))
+    config = agent.config
+    assert (config.train_episode_steps, config.eval_episode_steps) == (123, 123)
+    assert config.normalize is True and config.gradient_steps == 2   # set keys win
+    assert FAMILIES["generic"].default == BASE
