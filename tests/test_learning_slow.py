@@ -37,8 +37,8 @@ def test_dqn_her_learns_gridmaze_u(tmp_path: Path) -> None:
 
 def test_gsrl_learns_pointmaze_u_far(tmp_path: Path) -> None:
     # measured with today's default, the deep route (eval every 2.5k, threads=1: the first 20k
-    # steps of the docs/results/issue11_depth/u runs): seeds 0, 1, 2 reach 0.9 at 5k, 2.5k and
-    # 5k with test-time planning (the policy alone at 7.5k each). The paper's GSRL
+    # steps of the docs/results/deep_route_pointmazes_5seeds/u runs): seeds 0, 1, 2 reach 0.9
+    # at 5k, 2.5k and 5k with test-time planning (the policy alone at 7.5k each). The paper's GSRL
     # (gsrl.variant=paper) was trapped with seed 0 (README, "The paper's GSRL")
     best = [_best(tmp_path / f"s{seed}", "env=PointMaze-U-Far", "algo=gsrl", "steps=20000",
                   f"seed={seed}", "eval_freq=2500", "threads=1") for seed in (0, 1, 2)]
@@ -48,7 +48,8 @@ def test_gsrl_learns_pointmaze_u_far(tmp_path: Path) -> None:
 def test_gsrl_finds_and_learns_the_far_goal_of_pointmaze_s_far(tmp_path: Path) -> None:
     # the hard-exploration maze of issue 11: HER never reaches 0.9 in 50k on seeds 0 and 1;
     # the default GSRL (the deep route) reaches 1.0 at 5k with seed 0 (eval every 5k,
-    # threads=1: the first 10k steps of the docs/results/issue11_depth run; the route before it
-    # at 15k); the paper's GSRL (gsrl.variant=paper) stays at 0.0, its graph flat at ~106 nodes
+    # threads=1: the first 10k steps of the docs/results/deep_route_pointmazes_5seeds run; the
+    # route before it at 15k); the paper's GSRL (gsrl.variant=paper) stays at 0.0, its graph
+    # flat at ~106 nodes
     assert _best(tmp_path, "env=PointMaze-S-Far", "algo=gsrl", "steps=10000", "seed=0",
                  "eval_freq=5000", "threads=1") >= 0.8

@@ -1,10 +1,10 @@
 # FetchPush with the HER code's settings at two MPI workers' sample throughput, in one process
-# (docs/results/fetchpush_her_w2): the recipe under which HER learns FetchPush here.
+# (docs/results/fetchpush_her_recipe_500k): the recipe under which HER learns FetchPush here.
 #   gsrl train --env FetchPush --algo her --config examples/configs/fetchpush.yaml
 #   gsrl compare --envs FetchPush --algos her,gsrl --config examples/configs/fetchpush.yaml ...
 # The paper's F.2/F.3 settings (200-step episodes, 50 updates of batch 256 per episode, Adam
 # 5e-4, polyak 0.98 every update, random actions 0.2) are the defaults without this file; with
-# them HER stayed at chance on FetchPush for 500k steps (docs/results/fetchpush_her).
+# them HER stayed at chance on FetchPush for 500k steps (docs/results/fetchpush_her_paper_settings_500k).
 train_episode_steps: 50      # the env's own episode length (F.2: 200)
 eval_episode_steps: 50       # success at the last of 50 steps (F.2: 500)
 gradient_steps: 10           # per 50-step episode (2 workers: 40 updates per 4 episodes) ...

@@ -59,7 +59,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
                   "waypoints_to_target": True, "eval_waypoints": False,
                   "eval_waypoint_patience": 0, "reach": "hops", "depth": 0.0},
     # the default before the route (issue 11's frontier fixes only: certainty, s_last, go-explore,
-    # the hop cutoff, uniform replay), as measured in docs/results/issue11_hard and _easy
+    # the hop cutoff, uniform replay), as measured in
+    # docs/results/hard_mazes_frontier_vs_her_5seeds and u_mazes_frontier_vs_her
     "frontier": {"target_share": 0.0, "give_up": 0, "waypoint_hops": 0,
                  "waypoints_to_target": True, "eval_waypoints": False,
                  "eval_waypoint_patience": 0, "reach": "hops", "depth": 0.0},

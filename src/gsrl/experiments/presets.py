@@ -85,7 +85,7 @@ _ANT_BUDGET = "~12 min (estimated from the measured AntMaze rates)"
 _FETCH_BUDGET = "~14 min (FetchPush measured 8 ms per env step with evaluations, 2 runs at a time)"
 
 HARD_BUDGET = ("8 algos x 2 envs x 3 seeds x 50k steps = 2.4M env steps: about 2.5-3 h "
-               "(measured rates in docs/results/issue11_hard)")
+               "(measured rates in docs/results/hard_mazes_frontier_vs_her_5seeds)")
 
 _GROUPS = ("NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3")
 _DISCRETE = ("DISCRETE10", "DISCRETE20", "DISCRETE30")
@@ -189,8 +189,8 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         budget=HARD_BUDGET,
         notes=("HER reaches 0.0 at every evaluation of 100k steps on PointMaze-S-Far (seeds 0 "
                "and 1); the README's table is the gsrl/gsrl[route]/her/map/mega/cher part of "
-               "this sweep (gsrl with 5 seeds: docs/results/issue11_depth; gsrl[route] and her: "
-               "issue11_route25)",)),
+               "this sweep (gsrl with 5 seeds: docs/results/deep_route_pointmazes_5seeds; "
+               "gsrl[route] and her: hard_mazes_route_vs_her_5seeds)",)),
     ReproducePreset(
         name="ablation", what="Issue 11's ablation on PointMaze-M-Far: the default gsrl (the "
                               "deep route) and, one at a time, each of its mechanisms beyond "
@@ -202,7 +202,7 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
                "machines)",
         notes=("gsrl[deep-depth] is gsrl[route-hops] key for key (the deep variant is the "
                "route with reach=none and depth=1): on one machine their runs are the same, "
-               "seed for seed; measured: docs/results/issue11_ablation_deep",)),
+               "seed for seed; measured: docs/results/ablation_deep_route_mfar",)),
     ReproducePreset(
         name="ablation-route", what="Issue 11's ablation of gsrl[route] (the default before "
                                     "the deep route) on PointMaze-M-Far, one mechanism "
