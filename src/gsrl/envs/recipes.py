@@ -92,7 +92,7 @@ _MAZE = {**PAPER_UPDATES, **PLAIN_BACKBONE,
          "steps": 100_000, "eval_freq": 5000, "checkpoint_every": 10_000}
 
 # FetchPush with the HER code's settings at two MPI workers' sample throughput, in one process
-# (docs/results/fetchpush_her_w2, docs/results/fetchpush_gsrl_w2).
+# (docs/results/fetchpush_her_recipe_500k, docs/results/fetchpush_gsrl_vs_her_500k).
 _FETCH = {
     "train_episode_steps": 50,   # the env's own episode length (F.2: 200)
     "eval_episode_steps": 50,    # success at the last of 50 steps (F.2: 500)
@@ -114,13 +114,13 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
     "maze": RecipeFamily(
         "maze", default=_MAZE, paper=_MAZE,
         result="GSRL 0.9 on PointMaze-U at 5k-10k steps with planning, 20k with the policy "
-               "alone (docs/results/issue11_depth/make_train)"),
+               "alone (docs/results/deep_route_pointmazes_5seeds/make_train)"),
     "fetch": RecipeFamily(
         "fetch", default=_FETCH,
         paper={**PAPER_UPDATES, **HER_BACKBONE,
                "steps": 500_000, "eval_freq": 25_000, "checkpoint_every": 50_000},
         result="FetchPush: 0.5 eval success at 400k (HER) and 150k (GSRL), 2/2 seeds; the paper "
-               "recipe stays at chance for 500k (docs/results/fetchpush_gsrl_w2)"),
+               "recipe stays at chance for 500k (docs/results/fetchpush_gsrl_vs_her_500k)"),
     "ant": RecipeFamily(
         "ant", default=BASE, paper=BASE,
         result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps "
