@@ -104,7 +104,7 @@ def test_an_old_config_yaml_with_zero_episode_steps_resolves(tmp_path: Path) -> 
 @pytest.mark.skipif(not robotics_available(), reason="needs the mujoco extra")
 def test_fetchpush_with_nothing_else_is_the_recipe_measured_to_learn() -> None:
     """``gsrl train --env FetchPush`` runs the settings under which HER and GSRL learned it
-    (the settings of docs/results/fetchpush_her_recipe_500k, with its 500k budget); the paper's F.3 settings
+    (docs/results/fetchpush_her_recipe_500k, with its 500k budget); the paper's F.3 settings
     stay available as ``recipe=paper``."""
     config = build_config(None, ["env=FetchPush"])
     assert (config.train_episode_steps, config.eval_episode_steps) == (50, 50)
