@@ -358,36 +358,15 @@ _MECHANISM_KEYS = {"waypoints": {"waypoint_hops", "eval_waypoints"}, "target": {
                    "good_turing": {"certainty"}}
 
 
-@pytest.mark.parametrize("name,base,variant,extra", [
-    ("ablation", "gsrl", "deep",  # plain gsrl: the defaults, which the deep variant names
-     {"gsrl[deep-depth]": {"depth"}}),
-    ("ablation-route", "gsrl[route]", "route",
-     {"gsrl[route+waypoints_to_target]": {"waypoints_to_target"},
-      "gsrl[route-hops]": {"reach"}})])
-def test_the_ablation_presets_remove_one_mechanism_per_label(
-        name: str, base: str, variant: str, extra: dict[str, set[str]]) -> None:
-    """Issue 11: each row's run differs from the base run's in that row's keys only."""
-    configs = _preset_gsrl_configs(name)
-    reference = configs.pop(base)
-    assert reference["waypoint_hops"] == 8
-    assert reference["variant"] == (variant if "[" in base else "UNCERT3")
-    changed = {label: {k for k in reference if k != "variant" and cfg[k] != reference[k]}
+def test_the_ablation_preset_removes_one_mechanism_per_label() -> None:
+    """Each row's run differs from the default method's run in that row's keys only."""
+    configs = _preset_gsrl_configs("ablation")
+    reference = configs.pop("gsrl")
+    assert reference["waypoint_hops"] == 8 and reference["method"] == "default"
+    changed = {label: {k for k in reference if cfg[k] != reference[k]}
                for label, cfg in configs.items()}
-    assert changed == {**{f"gsrl[{variant}-{m}]": keys for m, keys in _MECHANISM_KEYS.items()},
-                       **extra}
-
-
-def test_the_deep_ablation_reuses_the_route_runs_where_they_coincide() -> None:
-    """gsrl[deep-depth] is gsrl[route-hops], key for key apart from the variant's name (so
-    their runs are the same, seed for seed), and the default differs from gsrl[route]."""
-    def configs(name: str) -> dict[str, dict]:
-        return {label: {k: v for k, v in cfg.items() if k != "variant"}
-                for label, cfg in _preset_gsrl_configs(name).items()}
-
-    deep, route = configs("ablation"), configs("ablation-route")
-    assert deep["gsrl[deep-depth]"] == route["gsrl[route-hops]"]
-    assert {k for k in deep["gsrl"] if deep["gsrl"][k] != route["gsrl[route]"][k]} == {
-        "reach", "depth"}
+    assert changed == {**{f"gsrl[deep-{m}]": keys for m, keys in _MECHANISM_KEYS.items()},
+                       "gsrl[deep-depth]": {"depth"}}
 
 
 def test_reproduce_leaves_out_missing_algorithms_and_runs_the_rest(
@@ -424,7 +403,7 @@ def test_reproduce_takes_a_config_file_and_sets_for_every_run(
     assert backend.names == {"PointMaze-U__gsrl__0", "PointMaze-U__her__0"}
     for job in backend.jobs:
         assert job.config["recipe"] == "paper" and job.config["learning_rate"] == 0.002
-        assert job.config["gsrl"]["variant"] == "paper"
+        assert job.config["gsrl"]["method"] == "paper"
         assert job.config["map_episodes"] == [10, 50, 100]   # the preset's own overrides
     p = gsrl_here(capsys, "reproduce", "f5", "--config", str(tmp_path / "nope.yaml"))
     assert p.returncode == 2 and "does not exist" in p.stderr

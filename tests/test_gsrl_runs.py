@@ -31,9 +31,9 @@ def _last(rows: list[dict[str, str]], key: str) -> float:
     return values[-1]
 
 
-# every preset on the continuous maze; on the discrete one (DQN) those that change which code
-# runs there (groups, related sampling, the graph's route, the paper's keys)
-DISCRETE_VARIANTS = ("NOGroup", "NEIGH3", "RELATED", "route", "paper")
+# every variant on the continuous maze; on the discrete one (DQN) those that change which code
+# runs there (groups, related sampling, the paper's method)
+DISCRETE_VARIANTS = ("NOGroup", "NEIGH3", "RELATED", "paper")
 
 
 @pytest.mark.parametrize(("variant", "env_id"),
@@ -159,18 +159,20 @@ def test_eval_policy_alone_false_evaluates_once(tmp_path: Path) -> None:
     assert all(r.get("eval_policy/success_rate", "") == "" for r in rows)
 
 
-def test_the_deep_variant_is_the_default() -> None:
-    """VARIANTS["deep"] names the dataclass defaults; the two must not drift apart. "route",
-    the default before it, differs in the goal score and the curriculum only."""
+def test_the_method_and_the_ablation_settings_are_separate_axes() -> None:
+    """``gsrl.variant=deep`` names the default method; ``paper`` the paper's; an ablation
+    setting (NEIGH3) changes its plain keys on either method and nothing else."""
     default, deep = build_config(None, []).gsrl, build_config(None, ["gsrl.variant=deep"]).gsrl
     deep.variant = default.variant
-    assert deep == default
-    route = build_config(None, ["gsrl.variant=route"]).gsrl
-    route.variant = default.variant
-    assert {k for k, v in vars(route).items() if vars(default)[k] != v} == {"reach", "depth"}
-    assert (route.reach, route.depth) == ("hops", 0.0)
-    assert build_config(None, ["gsrl.variant=frontier"]).gsrl.waypoint_hops == 0
-    assert build_config(None, ["gsrl.variant=frontier"]).gsrl.reach == "hops"
+    assert deep == default and default.method == "default"
+    paper = build_config(None, ["gsrl.method=paper"]).gsrl
+    assert paper == build_config(None, ["gsrl.variant=paper"]).gsrl.__class__(
+        **{**vars(build_config(None, ["gsrl.variant=paper"]).gsrl), "variant": ""})
+    for base, sets in ((default, []), (paper, ["gsrl.method=paper"])):
+        neigh = build_config(None, [*sets, "gsrl.variant=NEIGH3"]).gsrl
+        changed = {k for k, v in vars(neigh).items() if vars(base)[k] != v}
+        assert changed == {"variant", "group_mode"}
+        assert (neigh.group_mode, neigh.n_groups) == ("neighbour", 3)
 
 
 def test_batched_evaluation_plays_the_same_episodes_as_one_env_per_episode(

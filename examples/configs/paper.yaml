@@ -5,4 +5,4 @@
 # Without this file an env trains with its own recipe (`gsrl envs ENV` shows both recipes).
 recipe: paper
 gsrl:
-  variant: paper
+  method: paper

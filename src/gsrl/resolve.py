@@ -7,7 +7,9 @@ checkpoint frequency, the backbone's normaliser / target clipping / action L2) a
 a ``gsrl.variant`` may set. :func:`resolve_config` fills every one of them, in this order:
 
 1. what the user set (config file, CLI flags, ``--set``, or the dataclass in Python);
-2. the GSRL variant's preset (:data:`gsrl.config.VARIANTS`), then :data:`gsrl.config.GSRL_DEFAULTS`;
+2. the GSRL ablation setting named by ``gsrl.variant`` (:data:`gsrl.config.VARIANTS`), then
+   the GSRL method's keys (``gsrl.method``, :data:`gsrl.config.METHODS`), then
+   :data:`gsrl.config.GSRL_DEFAULTS`;
 3. the env's recipe (``recipe``: ``default`` or ``paper``, :mod:`gsrl.envs.recipes`), then
    :data:`gsrl.envs.recipes.BASE`; episode lengths the recipe leaves out are the env preset's;
 4. what only the env knows: ``backbone=auto`` becomes ``ddpg`` or ``dqn`` by its action space,
@@ -23,7 +25,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from gsrl.config import GSRL_DEFAULTS, VARIANTS, ConfigError, TrainConfig, apply_overrides
+from gsrl.config import GSRL_DEFAULTS, METHODS, ConfigError, TrainConfig, apply_overrides
 from gsrl.envs.presets import EnvPreset, get_preset
 from gsrl.envs.recipes import BASE, EPISODE_KEYS, RECIPE_KEYS, recipe
 
@@ -77,9 +79,13 @@ def resolve_config(config: TrainConfig, preset: EnvPreset | None = None, *,
                              else preset.eval_episode_steps)
         else:
             fill[key] = BASE[key]
-    variant = VARIANTS[config.gsrl.variant]
-    gsrl = {key: variant.get(key, default) for key, default in GSRL_DEFAULTS.items()
-            if getattr(config.gsrl, key) is None}
+    method = config.gsrl.method_of()
+    layers = (config.gsrl.variant_keys(), METHODS[method], GSRL_DEFAULTS)
+    gsrl: dict[str, Any] = {
+        key: next(layer[key] for layer in layers if key in layer)
+        for key in GSRL_DEFAULTS if getattr(config.gsrl, key) is None}
+    if config.gsrl.method is None:
+        gsrl["method"] = method
     if preset is not None:
         if config.gsrl.max_degree == 0 and preset.max_degree != 0:
             gsrl["max_degree"] = preset.max_degree
@@ -106,7 +112,7 @@ def resolve_config(config: TrainConfig, preset: EnvPreset | None = None, *,
 def unset_keys(config: TrainConfig) -> list[str]:
     """The dotted keys of ``config`` still empty (``None``) that resolution fills."""
     keys = [k for k in RECIPE_KEYS if getattr(config, k) is None]
-    keys += [f"gsrl.{k}" for k in GSRL_DEFAULTS if getattr(config.gsrl, k) is None]
+    keys += [f"gsrl.{k}" for k in (*GSRL_DEFAULTS, "method") if getattr(config.gsrl, k) is None]
     return keys
 
 

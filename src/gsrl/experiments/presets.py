@@ -96,7 +96,7 @@ _ANT_FULL = "5 algos x 10 seeds x 100k steps: about 5-7 h with 2 workers"
 _ANT_NOTE = ("no recipe is known yet under which a method learns AntMaze here: at the recipe's "
              "100k steps HER and GSRL stay at 0.0 (docs/results/antmaze_ufar_partial)")
 
-HARD_BUDGET = ("8 algos x 2 envs x 3 seeds x 50k steps = 2.4M env steps: about 2.5-3 h "
+HARD_BUDGET = ("6 algos x 2 envs x 3 seeds x 50k steps = 1.8M env steps: about 2-2.5 h "
                "(measured rates in docs/results/hard_mazes_frontier_vs_her_5seeds)")
 
 _GROUPS = ("NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3")
@@ -109,9 +109,8 @@ def _variants(names: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]
     return labels, tuple(f"gsrl[{n}]:gsrl.variant={n}" for n in names)
 
 
-# issue 11's ablations: one mechanism beyond the paper removed (or, "+", added) at a time,
-# from the default (the deep route) and from the route before it (test-time planning needs no
-# runs of its own: every planning run also logs its policy alone)
+# the default method's ablation: one mechanism beyond the paper removed at a time (test-time
+# planning needs no runs of its own: every planning run also logs its policy alone)
 _MECHANISMS: dict[str, tuple[str, ...]] = {
     "waypoints": ("gsrl.waypoint_hops=0", "gsrl.eval_waypoints=false"),
     "target": ("gsrl.target_share=0",),
@@ -124,25 +123,19 @@ _MECHANISMS: dict[str, tuple[str, ...]] = {
 _DEEP_ABLATION: dict[str, tuple[str, ...]] = {
     "deep-depth": ("gsrl.depth=0",),
     **{f"deep-{name}": sets for name, sets in _MECHANISMS.items()}}
-_ROUTE_ABLATION: dict[str, tuple[str, ...]] = {
-    **{f"route-{name}": sets for name, sets in _MECHANISMS.items()},
-    "route+waypoints_to_target": ("gsrl.waypoints_to_target=true",),
-    "route-hops": ("gsrl.reach=none",)}
 
 
-def _ablation(base: str, variant: str, rows: dict[str, tuple[str, ...]]
+def _ablation(base: str, method: str, rows: dict[str, tuple[str, ...]]
               ) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """Labels and ``LABEL:key=value`` overrides of an ablation: the base label, then one label
-    per row, each naming its ``gsrl.variant`` explicitly (so a later change of the default
-    does not change what a row measures)."""
+    per row, each naming its ``gsrl.method`` explicitly."""
     labels = (base, *(f"gsrl[{tag}]" for tag in rows))
     sets = tuple(f"gsrl[{tag}]:{kv}" for tag, row in rows.items()
-                 for kv in (f"gsrl.variant={variant}", *row))
+                 for kv in (f"gsrl.method={method}", *row))
     return labels, sets
 
 
-_ABLATION_LABELS, _ABLATION_SETS = _ablation("gsrl", "deep", _DEEP_ABLATION)
-_ROUTE_ABLATION_LABELS, _ROUTE_ABLATION_SETS = _ablation("gsrl[route]", "route", _ROUTE_ABLATION)
+_ABLATION_LABELS, _ABLATION_SETS = _ablation("gsrl", "default", _DEEP_ABLATION)
 
 _GROUP_LABELS, _GROUP_SETS = _variants(_GROUPS)
 _DISCRETE_LABELS, _DISCRETE_SETS = _variants(_DISCRETE)
@@ -190,40 +183,22 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         steps=30_000, seeds=5,
         budget="2 variants x 5 seeds x 30k steps = 300k env steps: 12-18 min"),
     ReproducePreset(
-        name="hard", what="Hard exploration (issue 11): far-goal S and M mazes, where HER "
-                          "alone does not find the target; GSRL (the deep route along the "
-                          "graph), its two earlier forms, the paper's GSRL, HER and the "
-                          "baselines",
+        name="hard", what="Hard exploration: far-goal S and M mazes, where HER alone does "
+                          "not find the target; the default GSRL, the paper's GSRL, HER and "
+                          "the baselines",
         envs=("PointMaze-S-Far", "PointMaze-M-Far"),
-        algos=("gsrl", "gsrl[route]", "gsrl[frontier]", "gsrl[paper]", "her", "mega", "map",
-               "cher"),
+        algos=("gsrl", "gsrl[paper]", "her", "mega", "map", "cher"),
         sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
         budget=HARD_BUDGET,
         notes=("HER reaches 0.0 at every evaluation of 100k steps on PointMaze-S-Far (seeds 0 "
-               "and 1); the README's table is the gsrl/gsrl[route]/her/map/mega/cher part of "
-               "this sweep (gsrl with 5 seeds: docs/results/deep_route_pointmazes_5seeds; "
-               "gsrl[route] and her: hard_mazes_route_vs_her_5seeds)",)),
+               "and 1); the README's table: docs/results/deep_route_pointmazes_5seeds",)),
     ReproducePreset(
-        name="ablation", what="Issue 11's ablation on PointMaze-M-Far: the default gsrl (the "
-                              "deep route) and, one at a time, each of its mechanisms beyond "
-                              "the paper removed",
+        name="ablation", what="Ablation on PointMaze-M-Far: the default gsrl and, one at a "
+                              "time, each of its mechanisms beyond the paper removed",
         envs=("PointMaze-M-Far",), algos=_ABLATION_LABELS, algo_sets=_ABLATION_SETS,
         sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
-        budget="9 variants x 3 seeds x 50k steps = 1.35M env steps: about 1.3 h (the 27 "
-               "runs took 4-6 min each, two at a time, in session 12; 9-12 min on earlier "
-               "machines)",
-        notes=("gsrl[deep-depth] is gsrl[route-hops] key for key (the deep variant is the "
-               "route with reach=none and depth=1): on one machine their runs are the same, "
-               "seed for seed; measured: docs/results/ablation_deep_route_mfar",)),
-    ReproducePreset(
-        name="ablation-route", what="Issue 11's ablation of gsrl[route] (the default before "
-                                    "the deep route) on PointMaze-M-Far, one mechanism "
-                                    "removed at a time",
-        envs=("PointMaze-M-Far",), algos=_ROUTE_ABLATION_LABELS,
-        algo_sets=_ROUTE_ABLATION_SETS, sets=("eval_freq=5000",), steps=50_000, seeds=3,
-        full_steps=100_000, full_seeds=5,
-        budget="10 variants x 3 seeds x 50k steps = 1.5M env steps: about 2.5 h (27 of the 30 "
-               "runs took 2 h 21 min, two at a time, 9-12 min each)"),
+        budget="9 variants x 3 seeds x 50k steps = 1.35M env steps: about 1.3 h (27 runs "
+               "took 4-6 min each, two at a time; docs/results/ablation_deep_route_mfar)"),
     ReproducePreset(
         name="f5", what="App. F.5: exploration, graph nodes and edges at episodes 10/50/100, "
                         "GSRL vs HER (its passive graph)",
