@@ -35,8 +35,8 @@ from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 __all__ = ["FORMAT_VERSION", "Checkpoint", "CheckpointError", "capture_buffer",
-           "capture_model", "find_checkpoint", "list_checkpoints", "restore_buffer",
-           "restore_model", "write_checkpoint"]
+           "capture_model", "find_checkpoint", "list_checkpoints", "load_checkpoint",
+           "restore_buffer", "restore_model", "write_checkpoint", "write_snapshot"]
 
 FORMAT_VERSION = 1
 CHECKPOINT_DIR = "checkpoints"
@@ -181,39 +181,65 @@ def _fsync_file(path: Path) -> None:
         os.fsync(f.fileno())
 
 
-def write_checkpoint(run_dir: Path, step: int, meta: dict[str, Any], state: dict[str, Any],
-                     arrays: dict[str, np.ndarray], tensors: dict[str, Any],
-                     keep: int = 2) -> Path:
-    """Write one checkpoint atomically and keep only the newest ``keep``.
+def write_snapshot(final: Path, meta: dict[str, Any], state: dict[str, Any],
+                   arrays: dict[str, np.ndarray], tensors: dict[str, Any]) -> Path:
+    """Write one snapshot directory ``final`` (a checkpoint, or a run's final model) atomically:
+    into ``{final}.tmp``, then renamed into place; a failed write removes the ``.tmp``
+    directory and leaves what was at ``final`` as it was.
 
-    :param meta: identifies the run (``env``, ``algo``, ...): stored in the manifest and checked
-        on resume
-    :return: the checkpoint directory
+    :param meta: manifest entries (``env``, ``algo``, ``step``, ...)
+    :raises OSError: the write failed (disk full, permission denied, ...)
+    :return: ``final``
     """
-    root = Path(run_dir) / CHECKPOINT_DIR
-    root.mkdir(parents=True, exist_ok=True)
-    final = root / f"step_{step:010d}"
-    tmp = root / f"step_{step:010d}.tmp"
+    final = Path(final)
+    tmp = final.with_name(f"{final.name}.tmp")
+    old = final.with_name(f"{final.name}.old.tmp")   # ".tmp": never read as a snapshot
     shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir()
-    (tmp / "state.json").write_text(json.dumps(state, allow_nan=True))
-    np.savez(tmp / "arrays.npz", **arrays)  # type: ignore[arg-type]
-    th.save(tensors, tmp / "torch.pt")
-    files = {}
-    for name in _FILES:
-        _fsync_file(tmp / name)
-        files[name] = {"bytes": (tmp / name).stat().st_size, "sha256": _sha256(tmp / name)}
-    manifest = {"format": FORMAT_VERSION, "step": int(step), **meta, "files": files}
-    (tmp / "manifest.json").write_text(json.dumps(manifest, indent=2))
-    _fsync_file(tmp / "manifest.json")
-    if final.exists():
-        shutil.rmtree(final)
-    os.replace(tmp, final)
-    fd = os.open(root, os.O_RDONLY)
+    try:
+        tmp.mkdir(parents=True)
+        (tmp / "state.json").write_text(json.dumps(state, allow_nan=True))
+        np.savez(tmp / "arrays.npz", **arrays)  # type: ignore[arg-type]
+        th.save(tensors, tmp / "torch.pt")
+        files = {}
+        for name in _FILES:
+            _fsync_file(tmp / name)
+            files[name] = {"bytes": (tmp / name).stat().st_size, "sha256": _sha256(tmp / name)}
+        manifest = {"format": FORMAT_VERSION, **meta, "files": files}
+        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=2))
+        _fsync_file(tmp / "manifest.json")
+        if final.exists():   # moved aside, not deleted, until the new one is in place
+            shutil.rmtree(old, ignore_errors=True)
+            os.replace(final, old)
+        os.replace(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if old.exists() and not final.exists():
+            os.replace(old, final)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+    fd = os.open(final.parent, os.O_RDONLY)
     try:
         os.fsync(fd)
     finally:
         os.close(fd)
+    return final
+
+
+def write_checkpoint(run_dir: Path, step: int, meta: dict[str, Any], state: dict[str, Any],
+                     arrays: dict[str, np.ndarray], tensors: dict[str, Any],
+                     keep: int = 2) -> Path:
+    """Write one checkpoint atomically (:func:`write_snapshot`) and keep only the newest
+    ``keep``; older ones are deleted only once the new one is in place.
+
+    :param meta: identifies the run (``env``, ``algo``, ...): stored in the manifest and checked
+        on resume
+    :raises OSError: the write failed; the checkpoints written before are untouched
+    :return: the checkpoint directory
+    """
+    root = Path(run_dir) / CHECKPOINT_DIR
+    root.mkdir(parents=True, exist_ok=True)
+    final = write_snapshot(root / f"step_{step:010d}", {"step": int(step), **meta}, state,
+                           arrays, tensors)
     for old in list_checkpoints(run_dir)[:-keep] if keep > 0 else []:
         shutil.rmtree(old, ignore_errors=True)
     return final
