@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from gsrl.config import ConfigError
+from gsrl.final_model import TRUST_PICKLE_HELP
 
 if TYPE_CHECKING:
     from gsrl.experiments.sweep import SweepResult
@@ -166,6 +167,7 @@ def eval_(
                                               "alone, without the run's test-time planning "
                                               "(map.eval_planner, gsrl.eval_waypoints)")
                            ] = False,
+    trust_pickle: Annotated[bool, typer.Option("--trust-pickle", help=TRUST_PICKLE_HELP)] = False,
 ) -> None:
     """Load a run's checkpoint and print its success rate on the evaluation goal; with --video,
     record those episodes (one frame after the reset and one after every step)."""
@@ -176,7 +178,7 @@ def eval_(
             _fail(f"{'--fps' if fps is not None else '--overlay'} needs --video FILE")
         try:
             result = evaluate_run(run_dir, episodes=10 if episodes is None else episodes,
-                                  seed=seed, plan=not policy_only)
+                                  seed=seed, plan=not policy_only, trust_pickle=trust_pickle)
         except ConfigError as exc:
             _fail(str(exc))
             return
@@ -187,7 +189,8 @@ def eval_(
 
     try:
         clip = record_video(run_dir, video, episodes=1 if episodes is None else episodes,
-                            fps=fps, seed=seed, overlay=overlay, plan=not policy_only)
+                            fps=fps, seed=seed, overlay=overlay, plan=not policy_only,
+                            trust_pickle=trust_pickle)
     except ConfigError as exc:
         _fail(str(exc))
         return

@@ -1,9 +1,13 @@
 """Evaluate a saved run on its evaluation goal (deterministic actions, success at the last
 step), as during training.
 
+The run's final model is loaded without pickle (:mod:`gsrl.final_model`): the agent is rebuilt
+from the run's ``config.yaml`` and its policy weights are read from ``model/``. A run that has
+only SB3's ``model.zip`` (an older gsrl) is refused unless ``trust_pickle`` is given.
+
 MAP runs (``--algo map``) are evaluated with their landmark planner, as during training
-(``map.eval_planner``, default true): the planner's states come from the pool saved in
-``model.zip`` (the replay buffer itself is not saved)."""
+(``map.eval_planner``, default true): the planner's states come from the pool saved with the
+final model (the replay buffer itself is not saved)."""
 
 from __future__ import annotations
 
@@ -24,6 +28,7 @@ from gsrl.agent import Agent, map_eval_wrapper
 from gsrl.baselines.map import planner_from_config, saved_pool_source
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
 from gsrl.envs.presets import get_preset, make_env
+from gsrl.final_model import FinalModel, pickle_refused, read_final_model, restore_policy
 from gsrl.proposers.base import EnvGoalProposer
 from gsrl.sb3.agents import ALGO_CLASSES, value_function
 from gsrl.sb3.her_update import sparse_reward_levels
@@ -33,7 +38,7 @@ from gsrl.sb3.normalize import (
     load_normaliser_file,
     set_normaliser_state,
 )
-from gsrl.train import episode_length, make_eval_env
+from gsrl.train import build_agent, episode_length, make_eval_env
 
 
 @dataclass
@@ -73,15 +78,16 @@ class LoadedRun:
 
 
 def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = None,
-                 plan: bool = True) -> EvalResult:
-    """Load ``RUN_DIR/model.zip`` and evaluate it on the run's evaluation goal.
+                 plan: bool = True, trust_pickle: bool = False) -> EvalResult:
+    """Load a run's final model (:func:`load_run`) and evaluate it on the run's evaluation goal.
 
     :param run_dir: a finished run directory
     :param episodes: evaluation episodes
     :param seed: evaluation env seed (default: the run's evaluation seed)
     :param plan: with the run's test-time planner, if it has one (see :func:`load_run`)
+    :param trust_pickle: see :func:`load_run`
     """
-    run = load_run(run_dir, episodes=episodes, seed=seed, plan=plan)
+    run = load_run(run_dir, episodes=episodes, seed=seed, plan=plan, trust_pickle=trust_pickle)
     successes: list[float] = []
 
     def on_step(locals_: dict, _globals: dict) -> None:
@@ -96,9 +102,10 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
 
 def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
              env_kwargs: dict[str, Any] | None = None,
-             wrap: Callable[[gym.Env], gym.Env] | None = None, plan: bool = True
-             ) -> LoadedRun:
-    """Load ``RUN_DIR/model.zip`` with the evaluation env :func:`evaluate_run` uses.
+             wrap: Callable[[gym.Env], gym.Env] | None = None, plan: bool = True,
+             trust_pickle: bool = False) -> LoadedRun:
+    """Load a run's final model with the evaluation env :func:`evaluate_run` uses: the agent
+    rebuilt from ``config.yaml`` with the weights of ``model/``, read without pickle.
 
     :param run_dir: a finished run directory
     :param episodes: evaluation episodes the caller will play (checked here: >= 1)
@@ -107,43 +114,35 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
     :param wrap: an outermost env wrapper (see :func:`gsrl.train.make_eval_env`)
     :param plan: plan at test time as the run did (MAP's ``map.eval_planner``, GSRL's
         ``gsrl.eval_waypoints``); false = the policy alone on the real target
-    :raises ConfigError: not a run directory, no model, a missing or unfitting normaliser
+    :param trust_pickle: for a run without ``model/`` (an older gsrl), load SB3's
+        ``model.zip``, which unpickles objects stored in it: that runs any code its author put
+        there, so only for runs you trust
+    :raises ConfigError: not a run directory, no model (or only ``model.zip`` without
+        ``trust_pickle``), a torn ``model/``, a missing or unfitting normaliser
     """
     config = load_run_config(run_dir)
     config = config.with_her_backbone(get_preset(config.env).her_backbone)  # as gsrl train did
-    checkpoint = Path(run_dir) / "model.zip"
-    if not checkpoint.is_file():
-        raise ConfigError(f"{str(run_dir)!r} has no checkpoint (model.zip)")
     if episodes < 1:
         raise ConfigError(f"episodes={episodes} must be >= 1")
-    stats = None
-    if config.normalize:
-        try:
-            stats = load_normaliser_file(run_dir)
-        except FileNotFoundError:
-            raise ConfigError(f"{str(run_dir)!r} was trained with the input normaliser but has no "
-                              "normaliser.npz beside model.zip") from None
-        except ValueError as exc:
-            raise ConfigError(str(exc)) from None
-    cls = ALGO_CLASSES[config.backbone]
-    # Only the policy is needed: rebuild a one-slot plain HER buffer instead of the run's
-    # (HerReplayBuffer needs an env to rebuild; the training env is cheap to make).
-    env: Any = DummyVecEnv([lambda: Monitor(make_env(config.env, **episode_length(config)))])
-    levels = sparse_reward_levels(env.envs[0])
-    if stats is not None:
-        env = GoalVecNormalize(env, clip=config.normalize_clip, training=False)
-        _load_stats(env, stats, run_dir)
-    model = cls.load(checkpoint, env=env, device=config.device,
-                     custom_objects={"buffer_size": 1, "replay_buffer_class": HerReplayBuffer,
-                                     "replay_buffer_kwargs": {}})
+    final = read_final_model(run_dir)
+    if final is not None:
+        model, env, levels, stats = _rebuild(run_dir, config, final)
+    else:
+        checkpoint = Path(run_dir) / "model.zip"
+        if not checkpoint.is_file():
+            raise ConfigError(f"{str(run_dir)!r} has no final model (model/): the run has not "
+                              "finished")
+        if not trust_pickle:
+            raise pickle_refused(run_dir)
+        model, env, levels, stats = _load_sb3_zip(run_dir, config, checkpoint)
     model._vec_normalize_env = find_normaliser(env)   # value queries normalise like training
     agent = None
     if plan and config.algo == "map" and config.map.eval_planner:
         source = saved_pool_source(model)
         if source is None:
             raise ConfigError(f"{str(run_dir)!r} is a MAP run without a saved landmark pool "
-                              "in model.zip; set map.eval_planner: false in its config.yaml to "
-                              "evaluate the policy alone")
+                              "in its final model; set map.eval_planner: false in its "
+                              "config.yaml to evaluate the policy alone")
         planner = planner_from_config(config, value_function(model, levels), source,
                                       max_step=get_preset(config.env).max_step)
         agent = Agent(model, EnvGoalProposer(), None, env, map_eval_wrapper(config, planner))
@@ -168,6 +167,57 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
     if seed is not None:
         eval_env.seed(seed)
     return LoadedRun(config, model, eval_env)
+
+
+def _rebuild(run_dir: str | Path, config: TrainConfig, final: FinalModel
+             ) -> tuple[Any, VecEnv, tuple[float, float], dict[str, np.ndarray] | None]:
+    """The agent of the run's config (:func:`gsrl.train.build_agent`, with a replay buffer of
+    one episode: only the policy is needed) with the final model's policy weights."""
+    probe = make_env(config.env, **episode_length(config))
+    horizon = probe.spec.max_episode_steps if probe.spec is not None else None
+    probe.close()
+    small = apply_overrides(config, {"buffer_size": min(config.buffer_size,
+                                                        int(horizon or 1) + 1)})
+    agent = build_agent(small)
+    restore_policy(agent.model, final)
+    stats = final.normaliser
+    if config.normalize and stats is None:
+        raise ConfigError(f"{str(run_dir)!r} was trained with the input normaliser but its "
+                          "final model holds no statistics")
+    norm = find_normaliser(agent.env)
+    if stats is not None:
+        if norm is None:
+            raise ConfigError(f"{str(run_dir)!r}: the final model holds normaliser statistics "
+                              "but its config.yaml builds no normaliser (normalize)")
+        norm.training = False
+        _load_stats(norm, stats, run_dir)
+    return agent.model, agent.env, agent.reward_levels, stats
+
+
+def _load_sb3_zip(run_dir: str | Path, config: TrainConfig, checkpoint: Path
+                  ) -> tuple[Any, VecEnv, tuple[float, float], dict[str, np.ndarray] | None]:
+    """SB3's ``load`` of ``model.zip`` (unpickles: only with ``trust_pickle``)."""
+    stats = None
+    if config.normalize:
+        try:
+            stats = load_normaliser_file(run_dir)
+        except FileNotFoundError:
+            raise ConfigError(f"{str(run_dir)!r} was trained with the input normaliser but has no "
+                              "normaliser.npz beside model.zip") from None
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+    cls = ALGO_CLASSES[config.backbone]
+    # Only the policy is needed: rebuild a one-slot plain HER buffer instead of the run's
+    # (HerReplayBuffer needs an env to rebuild; the training env is cheap to make).
+    env: Any = DummyVecEnv([lambda: Monitor(make_env(config.env, **episode_length(config)))])
+    levels = sparse_reward_levels(env.envs[0])
+    if stats is not None:
+        env = GoalVecNormalize(env, clip=config.normalize_clip, training=False)
+        _load_stats(env, stats, run_dir)
+    model = cls.load(checkpoint, env=env, device=config.device,
+                     custom_objects={"buffer_size": 1, "replay_buffer_class": HerReplayBuffer,
+                                     "replay_buffer_kwargs": {}})
+    return model, env, levels, stats
 
 
 def _load_stats(norm: GoalVecNormalize, stats: dict[str, np.ndarray], run_dir: str | Path

@@ -7,8 +7,10 @@ Run directory layout::
       progress.csv        SB3 logger rows (train/, rollout/, goal/, eval/ keys)
       events.out.tfevents.*  TensorBoard
       evaluations.npz     per-evaluation episode results (SB3 EvalCallback)
-      model.zip           final checkpoint (SB3 format)
-      normaliser.npz      the input normaliser's statistics (``normalize``; gsrl eval needs them)
+      model/              final model, pickle-free (what gsrl eval loads; :mod:`gsrl.final_model`)
+      model.zip           final model in SB3's format (for SB3 users; gsrl never unpickles it
+                          unless told to)
+      normaliser.npz      the input normaliser's statistics (``normalize``)
       summary.json        steps to 0.5/0.8/0.9 success, final/best success, wall-clock
       learning_curve.png  evaluation success vs env steps
       maps/episode_{n:05d}.npz  the map after n training episodes, n in ``map_episodes``
@@ -42,6 +44,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 from gsrl.agent import Agent, make_agent
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
 from gsrl.envs.presets import get_preset, make_env
+from gsrl.final_model import FINAL_DIR, save_final_model
 from gsrl.plotting import plot_learning_curve
 from gsrl.run_dirs import check_env_id, check_run_dir
 from gsrl.run_state import RunCheckpointer, restore_run, signal_name
@@ -57,7 +60,7 @@ from gsrl.sb3.checkpoint import CheckpointError, find_checkpoint, list_checkpoin
 from gsrl.sb3.guards import FiniteCheckWrapper, FiniteLossCallback, NonFiniteError
 from gsrl.sb3.log_formats import continued_logger
 from gsrl.sb3.map_callback import MapSnapshotCallback
-from gsrl.sb3.normalize import GoalVecNormalize, dummy_of, find_normaliser, save_normaliser_file
+from gsrl.sb3.normalize import GoalVecNormalize, dummy_of, find_normaliser
 from gsrl.summary import curve_summary, read_eval_curve
 
 
@@ -103,6 +106,7 @@ def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
         for events in path.glob("events.out.tfevents.*"):
             events.unlink()
         shutil.rmtree(path / "checkpoints", ignore_errors=True)
+        shutil.rmtree(path / FINAL_DIR, ignore_errors=True)
     path.mkdir(parents=True, exist_ok=True)
     return path
 
@@ -309,10 +313,7 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
         raise RunStopped(f"stopped by {signal_name(checkpointer.signal)} at step "
                          f"{model.num_timesteps}; {where}; continue with: gsrl train --resume "
                          f"{path}", exit_code=128 + int(checkpointer.signal))
-    model.save(path / "model.zip")
-    norm = find_normaliser(env)
-    if norm is not None:
-        save_normaliser_file(norm, path)
+    save_final_model(path, model, run_identity(config), find_normaliser(env))
     summary = write_summary(path, config, seconds, int(model.num_timesteps))
     return RunResult(path, model, summary)
 

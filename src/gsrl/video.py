@@ -1,8 +1,9 @@
 """Videos of a saved run's evaluation episodes: ``gsrl eval RUN_DIR --video out.mp4`` (issue 14).
 
-The run's final model (``model.zip``) plays its evaluation episodes exactly as ``gsrl eval``
-plays them (:func:`gsrl.evaluate.load_run`: same env, seed, normaliser, MAP planner), with the
-env built with ``render_mode="rgb_array"``. Frames come from the env's own renders:
+The run's final model (``model/``, read without pickle: :mod:`gsrl.final_model`) plays its
+evaluation episodes exactly as ``gsrl eval`` plays them (:func:`gsrl.evaluate.load_run`: same
+env, seed, normaliser, MAP planner), with the env built with ``render_mode="rgb_array"``.
+Frames come from the env's own renders:
 
 - the point and grid mazes draw the walls, the evaluation goal (red disk) and the agent (blue
   disk); gsrl renders them at ``VIDEO_PIXELS`` px on their longer side (at least the envs'
@@ -507,7 +508,7 @@ def _maze_resolution(env_id: str) -> dict[str, Any]:
 def record_video(run_dir: str | Path, out: str | Path, episodes: int = 1,
                  fps: float | None = None, seed: int | None = None,
                  overlay: str | None = None, env_kwargs: dict[str, Any] | None = None,
-                 plan: bool = True) -> VideoResult:
+                 plan: bool = True, trust_pickle: bool = False) -> VideoResult:
     """Play a saved run's evaluation episodes and write them as a video (see module docstring).
 
     :param run_dir: a finished run directory
@@ -519,6 +520,8 @@ def record_video(run_dir: str | Path, out: str | Path, episodes: int = 1,
     :param env_kwargs: extra evaluation-env kwargs, e.g. ``max_episode_steps=50`` for a short
         clip (success is then judged at that step)
     :param plan: with the run's test-time planner, if it has one (``gsrl eval --policy-only``)
+    :param trust_pickle: load SB3's ``model.zip`` of a run without ``model/`` (unpickles it;
+        :func:`gsrl.evaluate.load_run`)
     :raises ConfigError: bad input (not a run, unknown format, missing writer, an overlay the
         env or run does not have, a MuJoCo env that cannot render offscreen)
     """
@@ -560,7 +563,8 @@ def record_video(run_dir: str | Path, out: str | Path, episodes: int = 1,
     recording = _Recording(episodes, None, write, framer)
     run = load_run(run_dir, episodes=episodes, seed=seed,
                    env_kwargs={**video_render_kwargs(config.env), **(env_kwargs or {})},
-                   wrap=lambda env: _FrameRecorder(env, recording), plan=plan)
+                   wrap=lambda env: _FrameRecorder(env, recording), plan=plan,
+                   trust_pickle=trust_pickle)
     env = run.eval_env
     inner = dummy_of(env).envs[0]
     recording.max_steps = getattr(inner.spec, "max_episode_steps", None)
