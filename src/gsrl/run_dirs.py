@@ -12,6 +12,7 @@ from pathlib import Path
 
 from gsrl.config import ConfigError, TrainConfig
 from gsrl.envs.presets import get_preset
+from gsrl.run_lock import LOCK_FILE, check_free
 
 __all__ = ["check_env_id", "check_run_dir", "default_run_dir"]
 
@@ -25,13 +26,15 @@ def default_run_dir(config: TrainConfig, out: str | Path = "runs") -> Path:
 def check_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
     """Refuse a run directory that can't be used, writing nothing.
 
-    :raises ConfigError: it exists and is not a directory, or holds files (without
-        ``overwrite``)
+    :raises ConfigError: it exists and is not a directory, another live process trains in it
+        (:class:`~gsrl.run_lock.RunLockedError`, naming it), or it holds files (without
+        ``overwrite``; a lock file alone does not count)
     """
     path = Path(run_dir)
     if path.exists() and not path.is_dir():
         raise ConfigError(f"run directory {str(path)!r} exists and is not a directory")
-    if path.is_dir() and any(path.iterdir()) and not overwrite:
+    check_free(path)
+    if path.is_dir() and any(p.name != LOCK_FILE for p in path.iterdir()) and not overwrite:
         raise ConfigError(f"run directory {str(path)!r} already holds a run; "
                           "use --overwrite to replace it or --resume to continue it")
     return path

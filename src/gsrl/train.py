@@ -11,6 +11,7 @@ Run directory layout::
       model.zip           final model in SB3's format (for SB3 users; gsrl never unpickles it
                           unless told to)
       normaliser.npz      the input normaliser's statistics (``normalize``)
+      run.lock            held by the process training the run (:mod:`gsrl.run_lock`)
       summary.json        steps to 0.5/0.8/0.9 success, final/best success, wall-clock
       learning_curve.png  evaluation success vs env steps
       maps/episode_{n:05d}.npz  the map after n training episodes, n in ``map_episodes``
@@ -47,6 +48,7 @@ from gsrl.envs.presets import get_preset, make_env
 from gsrl.final_model import FINAL_DIR, save_final_model
 from gsrl.plotting import plot_learning_curve
 from gsrl.run_dirs import check_env_id, check_run_dir
+from gsrl.run_lock import RunLockSlot
 from gsrl.run_state import RunCheckpointer, restore_run, signal_name
 from gsrl.sb3.agents import resolve_backbone
 from gsrl.sb3.callbacks import (
@@ -203,15 +205,25 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
         "started" line printed there is never followed by a bad-input error
     :param on_checkpoint: called with each checkpoint directory right after it is written
     :raises ConfigError: bad config, or nothing to resume
+    :raises RunLockedError: another live process trains in ``run_dir`` (a ConfigError)
     :raises RunStopped: SIGINT/SIGTERM arrived (a checkpoint was written first), or a NaN/inf
         in an observation, reward, loss or parameter (named, with its step)
     """
+    with RunLockSlot(run_dir) as lock:   # one writer per run directory
+        return _train(config, run_dir, overwrite, echo, resume, announce, on_checkpoint, lock)
+
+
+def _train(config: TrainConfig, run_dir: str | Path, overwrite: bool, echo: bool,
+           resume: bool, announce: Callable[[], None] | None,
+           on_checkpoint: Callable[[Path], None] | None, lock: RunLockSlot) -> RunResult:
     config.validate()
     check_env_id(config.env)
     config = resolve_env_settings(config)
     ckpt = None
     if resume:
         path = Path(run_dir)
+        if list_checkpoints(path):
+            lock.acquire()   # before reading what another process may be writing
         try:
             expect = run_identity(config)
             if config.backbone == "auto":   # resolved when the env is built
@@ -230,6 +242,7 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     agent = build_agent(config)   # bad settings fail here, before anything is written
     model, env = agent.model, agent.env
     config = apply_overrides(config, {"backbone": resolve_backbone(config, env.action_space)})
+    lock.acquire()
     if announce is not None:
         announce()
     if ckpt is None:
