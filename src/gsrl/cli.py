@@ -241,6 +241,10 @@ def config_keys() -> None:
 
 
 def _exit_for(result: SweepResult) -> None:
+    if result.held:
+        typer.echo(f"gsrl: {len(result.held)} of {result.total} runs are held by another "
+                   "process and were not run here; re-run the same command once it has "
+                   "ended", err=True)
     if result.failed:
         typer.echo(f"gsrl: {len(result.failed)} of {result.total} runs failed; their errors are "
                    f"in {result.out}/runs/<run>/error.txt and {result.out}/summary.md", err=True)
@@ -249,6 +253,8 @@ def _exit_for(result: SweepResult) -> None:
         typer.echo(f"gsrl: {len(result.stopped)} of {result.total} runs stopped after a "
                    "checkpoint; re-run the same command to resume them", err=True)
         raise typer.Exit(code=128 + next(iter(result.stopped.values())))
+    if result.held:
+        raise typer.Exit(code=1)
 
 
 # the Ray options of compare and reproduce

@@ -98,6 +98,8 @@ def _collect(ray: Any, ref: Any, job: RunJob, storage: RunStorage, retries: str
     except Exception as exc:  # retries used up, or the task raised (its storage failed)
         outcome = _lost(job, exc, f"ray task failed {retries} (its newest checkpoint stays "
                                   f"in {storage.uri}: run the same command again to resume)")
+    if outcome.status == "held":   # another attempt or sweep trains it: nothing to collect
+        return outcome
     try:
         storage.collect(job.name, Path(job.run_dir))
     except Exception as exc:

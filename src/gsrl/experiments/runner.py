@@ -3,7 +3,9 @@
 :func:`run_job` never raises for a failing run: it writes ``error.txt`` (first line: the one-line
 error; then the traceback) and returns a ``failed`` :class:`RunOutcome`, so one bad run never
 stops the others. Everything the run prints (evaluation lines, warnings) goes to
-``RUN_DIR/train.log``.
+``RUN_DIR/train.log``. A run whose directory another live process holds
+(:mod:`gsrl.run_lock`: another sweep, a ``gsrl train --resume``) is not touched: its outcome is
+``held``.
 
 This module imports no torch or SB3 at import time, so a spawned worker can pin its threads
 (:func:`init_worker`) before torch starts its thread pools.
@@ -24,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
+from gsrl.run_lock import LOCK_FILE, RunLockedError, acquire
 
 
 @dataclass(frozen=True)
@@ -44,8 +47,8 @@ class RunJob:
 
 @dataclass
 class RunOutcome:
-    """What a worker reports back: ``finished`` or ``failed``, with the run's summary or its
-    one-line error."""
+    """What a worker reports back: ``finished``, ``failed`` or ``held`` (another process holds
+    the run directory; ``error`` names it), with the run's summary or its one-line error."""
 
     name: str
     status: str
@@ -103,9 +106,23 @@ def run_job(job: RunJob, on_checkpoint: Callable[[Path], None] | None = None) ->
     :return: its outcome
     """
     path = Path(job.run_dir)
-    path.mkdir(parents=True, exist_ok=True)
+    notices: list[str] = []
+    try:   # held while the run trains (train() takes it again: re-entrant)
+        lock = acquire(path, notice=notices.append)
+    except RunLockedError as exc:
+        return RunOutcome(job.name, "held", 0.0, error=f"held by {exc.holder.describe()}")
+    try:
+        return _run_locked(job, path, notices, on_checkpoint)
+    finally:
+        lock.release()
+
+
+def _run_locked(job: RunJob, path: Path, notices: list[str],
+                on_checkpoint: Callable[[Path], None] | None) -> RunOutcome:
     start = time.perf_counter()
     with open(path / "train.log", "a", buffering=1) as log:
+        for line in notices:
+            log.write(f"gsrl: {line}\n")
         try:
             with redirect_stdout(log), redirect_stderr(log):
                 from gsrl.train import train
@@ -141,11 +158,11 @@ def run_job(job: RunJob, on_checkpoint: Callable[[Path], None] | None = None) ->
 
 
 def pack_dir(path: Path) -> bytes:
-    """A directory's files as ``tar.gz`` bytes (paths relative to it)."""
+    """A directory's files as ``tar.gz`` bytes (paths relative to it; not its lock file)."""
     buffer = io.BytesIO()
     with tarfile.open(fileobj=buffer, mode="w:gz") as tar:
         for item in sorted(path.rglob("*")):
-            if item.is_file():
+            if item.is_file() and item.relative_to(path).as_posix() != LOCK_FILE:
                 tar.add(item, arcname=str(item.relative_to(path)))
     return buffer.getvalue()
 

@@ -30,6 +30,15 @@ events, ``evaluations.npz``, ``maps/``, ``checkpoints/step_N/``, at the end ``mo
 - *collect* (the driver, as each run ends) copies everything but ``checkpoints/`` into
   ``OUT/runs/<run>/``, so ``gsrl plot OUT``, ``gsrl eval`` and the summary read it as usual;
   the checkpoints stay in storage.
+
+**Attempts.** Ray may retry a task whose first attempt is still alive (its node was cut off,
+not dead), and two sweeps may share a storage location. Each attempt therefore claims the run
+first (:meth:`RunStorage.claim`): ``attempt.json`` gets the next attempt number, the host and
+the pid. Every push checks it (at the start, before each checkpoint's manifest, before it
+deletes anything and before ``summary.json``) and the manifests it uploads carry its attempt
+number: an attempt that finds a later one in storage stops (:class:`SupersededError`) instead
+of overwriting the later attempt's uploads, and a manifest from a later attempt is never
+replaced. On its node, each attempt trains in its own directory (:func:`node_run_dir`).
 """
 
 from __future__ import annotations
@@ -47,13 +56,16 @@ from typing import Any
 
 from gsrl.config import ConfigError
 from gsrl.experiments.runner import RunJob, RunOutcome, init_worker, run_job
+from gsrl.run_lock import LOCK_FILE, acquire, holder_of
 
-__all__ = ["RunStorage", "open_storage", "run_job_stored"]
+__all__ = ["RunStorage", "SupersededError", "open_storage", "run_job_stored"]
 
 CHECKPOINTS = "checkpoints"
 MANIFEST = "manifest.json"
 SUMMARY = "summary.json"
 SPEC = "spec.json"
+ATTEMPT = "attempt.json"
+"""which attempt of the run owns its storage directory (never copied to a node or the driver)"""
 PART = ".part"
 """suffix of a file being uploaded (moved to its name when complete; never read)"""
 _CHUNK = 1 << 20
@@ -73,16 +85,30 @@ def _checkpoint_of(rel: str) -> str | None:
     return None
 
 
+class SupersededError(RuntimeError):
+    """A later attempt of the run has claimed its storage directory: this one must stop."""
+
+
 def _local_files(local: Path) -> dict[str, Path]:
     """Relative POSIX path -> file, for every file of a local run directory (``.tmp``
-    checkpoint directories, which a crash may leave, excluded)."""
+    directories, which a crash or a failed write may leave, and the lock file excluded)."""
     out = {}
     for path in sorted(local.rglob("*")):
         rel = path.relative_to(local).as_posix()
-        if path.is_file() and not (rel.startswith(f"{CHECKPOINTS}/")
-                                   and _checkpoint_of(rel) is None):
+        if not path.is_file() or rel in (LOCK_FILE, ATTEMPT) or \
+                any(part.endswith(".tmp") for part in rel.split("/")[:-1]):
+            continue
+        if not (rel.startswith(f"{CHECKPOINTS}/") and _checkpoint_of(rel) is None):
             out[rel] = path
     return out
+
+
+def _attempt_in(manifest: str | None) -> int:
+    """The attempt number a stored manifest carries (0: none, e.g. an older gsrl's)."""
+    try:
+        return int(json.loads(manifest or "{}").get("attempt", 0))
+    except (ValueError, TypeError, AttributeError):
+        return 0
 
 
 @dataclass
@@ -164,7 +190,45 @@ class RunStorage:
         except (json.JSONDecodeError, AttributeError):
             return None
 
+    def attempt_record(self, name: str) -> dict[str, Any]:
+        """Run ``name``'s ``attempt.json``: ``{"attempt": n, "host": ..., "pid": ...}``
+        (``{"attempt": 0}`` when no attempt has claimed it)."""
+        text = self.read_text(name, ATTEMPT)
+        try:
+            record = json.loads(text) if text else {}
+            record["attempt"] = int(record.get("attempt", 0))
+        except (ValueError, TypeError, AttributeError):
+            record = {"attempt": 0}
+        return dict(record)
+
+    def check_attempt(self, name: str, attempt: int | None) -> None:
+        """:raises SupersededError: a later attempt than ``attempt`` claimed run ``name``"""
+        if attempt is None:
+            return
+        record = self.attempt_record(name)
+        if record["attempt"] > attempt:
+            raise SupersededError(
+                f"attempt {attempt} of {name} stops: attempt {record['attempt']} (pid "
+                f"{record.get('pid', '?')} on host {record.get('host', '?')}) has taken the run "
+                f"over in {self.uri}; not overwriting its files")
+
     # ------------------------------------------------------------------ writing
+    def claim(self, name: str) -> int:
+        """Make this process the newest attempt of run ``name`` (see the module docstring).
+
+        :return: its attempt number (1 for the first)
+        """
+        for _ in range(10):
+            attempt = self.attempt_record(name)["attempt"] + 1
+            token = uuid.uuid4().hex
+            self.write_text(name, ATTEMPT, json.dumps(
+                {"attempt": attempt, "host": socket.gethostname(), "pid": os.getpid(),
+                 "token": token}))
+            if self.attempt_record(name).get("token") == token:   # not claimed beside us
+                return attempt
+        raise SupersededError(f"could not claim {name} in {self.uri}: other attempts keep "
+                              "claiming it")
+
     def _upload(self, source: Path, target: str, atomic: bool) -> None:
         parent = target.rpartition("/")[0]
         if parent:
@@ -192,9 +256,14 @@ class RunStorage:
         if self.fs.get_file_info(path).type != pafs.FileType.NotFound:
             self.fs.delete_dir(path)
 
-    def push(self, name: str, local: Path) -> None:
-        """Mirror the local run directory ``local`` into storage (the module's sync rules)."""
+    def push(self, name: str, local: Path, attempt: int | None = None) -> None:
+        """Mirror the local run directory ``local`` into storage (the module's sync rules).
+
+        :param attempt: this task's attempt (:meth:`claim`); ``None``: no attempt checks
+        :raises SupersededError: a later attempt claimed the run (nothing more is written)
+        """
         local = Path(local)
+        self.check_attempt(name, attempt)
         mine = _local_files(local)
         theirs = self.files(name)
         checkpoints = self.complete_checkpoints(set(mine))
@@ -203,24 +272,36 @@ class RunStorage:
                 self._upload(path, self.run_path(name, rel), atomic=True)
         for ckpt in checkpoints:         # 2. new checkpoints, manifest last
             manifest = (local / ckpt / MANIFEST).read_text()
+            if attempt is not None:
+                manifest = json.dumps({**json.loads(manifest), "attempt": attempt}, indent=2)
             if f"{ckpt}/{MANIFEST}" in theirs:
-                if self.read_text(name, f"{ckpt}/{MANIFEST}") == manifest:
+                stored = self.read_text(name, f"{ckpt}/{MANIFEST}")
+                if _same_manifest(stored, manifest):
                     continue
+                if attempt is not None and _attempt_in(stored) > attempt:
+                    raise SupersededError(f"attempt {attempt} of {name} stops: {ckpt} in "
+                                          f"{self.uri} is from attempt {_attempt_in(stored)}")
                 self.fs.delete_file(self.run_path(name, f"{ckpt}/{MANIFEST}"))
             inside = [rel for rel in mine if rel.startswith(f"{ckpt}/")]
             for rel in sorted(inside, key=lambda r: r.endswith(f"/{MANIFEST}")):
                 # the big files as they come (never read without a manifest), the manifest
                 # whole: once it is there, the checkpoint is complete
-                self._upload(mine[rel], self.run_path(name, rel),
-                             atomic=rel.endswith(f"/{MANIFEST}"))
+                if rel.endswith(f"/{MANIFEST}"):
+                    self.check_attempt(name, attempt)
+                    self.write_text(name, rel, manifest)
+                else:
+                    self._upload(mine[rel], self.run_path(name, rel), atomic=False)
+        self.check_attempt(name, attempt)
         stale_dirs = {c for rel in theirs if (c := _checkpoint_of(rel)) is not None} \
             - {_checkpoint_of(rel) for rel in mine}
         for ckpt in sorted(stale_dirs):  # 3. what the node no longer has
             self.fs.delete_dir(self.run_path(name, ckpt))
         for rel in theirs:
-            if rel not in mine and rel != SPEC and _checkpoint_of(rel) not in stale_dirs:
+            if rel not in mine and rel not in (SPEC, ATTEMPT) and \
+                    _checkpoint_of(rel) not in stale_dirs:
                 self.fs.delete_file(self.run_path(name, rel))
         if SUMMARY in mine:              # 4. the run is finished
+            self.check_attempt(name, attempt)
             self._upload(mine[SUMMARY], self.run_path(name, SUMMARY), atomic=True)
 
     def pull(self, name: str, local: Path, checkpoints: bool = True) -> list[str]:
@@ -234,7 +315,8 @@ class RunStorage:
         complete = self.complete_checkpoints(files) if checkpoints else []
         for rel in sorted(files):
             ckpt = _checkpoint_of(rel)
-            if rel.startswith(f"{CHECKPOINTS}/") and ckpt not in complete:
+            if rel in (ATTEMPT, LOCK_FILE) or \
+                    (rel.startswith(f"{CHECKPOINTS}/") and ckpt not in complete):
                 continue
             target = local / rel
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -246,6 +328,19 @@ class RunStorage:
     def collect(self, name: str, out_dir: Path) -> None:
         """The driver's copy of a run that ended: everything but its checkpoints."""
         self.pull(name, out_dir, checkpoints=False)
+
+
+def _same_manifest(stored: str | None, mine: str) -> bool:
+    """The same checkpoint (files and hashes), whichever attempt uploaded it."""
+    try:
+        a, b = json.loads(stored or "null"), json.loads(mine)
+    except ValueError:
+        return False
+    if not isinstance(a, dict) or not isinstance(b, dict):
+        return False
+    a.pop("attempt", None)
+    b.pop("attempt", None)
+    return a == b
 
 
 def open_storage(location: str, check: bool = True) -> RunStorage:
@@ -292,11 +387,20 @@ def open_storage(location: str, check: bool = True) -> RunStorage:
 
 
 # ---------------------------------------------------------------------------- the Ray task
-def node_run_dir(uri: str, name: str) -> Path:
-    """Where a task keeps its run on its node: fixed per (storage, run), so a retry on the
-    same node replaces what a killed attempt left instead of piling up temporary dirs."""
+def node_run_dir(uri: str, name: str, attempt: int = 0) -> Path:
+    """Where an attempt of a task keeps its run on its node: ``.../<run>/attempt_<n>``, fixed
+    per (storage, run, attempt). A retry on the same node deletes what dead attempts left
+    there (:func:`_clear_dead_attempts`) instead of piling up temporary dirs, and never the
+    directory of an attempt that still runs."""
     key = hashlib.sha1(uri.encode()).hexdigest()[:12]
-    return Path(tempfile.gettempdir()) / "gsrl-ray" / key / name
+    return Path(tempfile.gettempdir()) / "gsrl-ray" / key / name / f"attempt_{attempt}"
+
+
+def _clear_dead_attempts(local: Path) -> None:
+    """Delete the sibling attempt directories of ``local`` that no live process holds."""
+    for other in local.parent.iterdir() if local.parent.is_dir() else []:
+        if other != local and other.is_dir() and holder_of(other) is None:
+            shutil.rmtree(other, ignore_errors=True)
 
 
 def _drop_final_checkpoints(local: Path, steps: int, complete: list[str]) -> list[str]:
@@ -320,9 +424,12 @@ def run_job_stored(job: RunJob, uri: str) -> RunOutcome:
     """
     init_worker(int(job.config.get("threads", 1)))
     store = open_storage(uri, check=False)
-    local = node_run_dir(uri, job.name)
+    attempt = store.claim(job.name)   # from now on, earlier attempts' pushes are refused
+    local = node_run_dir(uri, job.name, attempt)
+    _clear_dead_attempts(local)
     shutil.rmtree(local, ignore_errors=True)
-    local.mkdir(parents=True)
+    lock = acquire(local)   # a later attempt on this node leaves this directory alone
+    superseded: list[str] = []
     try:
         complete = store.pull(job.name, local)
         if (local / SUMMARY).is_file():   # an earlier attempt finished, then its node died
@@ -333,27 +440,46 @@ def run_job_stored(job: RunJob, uri: str) -> RunOutcome:
         where = (f"resuming from {complete[-1].rsplit('/', 1)[1]} in {uri}" if complete
                  else f"syncing to {uri}")
         with open(local / "train.log", "a") as log:
-            log.write(f"gsrl: task on {socket.gethostname()}, pid {os.getpid()}; {where}\n")
+            log.write(f"gsrl: task on {socket.gethostname()}, pid {os.getpid()}; {where} "
+                      f"(attempt {attempt})\n")
 
         def sync(_checkpoint: Path) -> None:
             try:
-                store.push(job.name, local)
+                store.push(job.name, local, attempt)
+            except SupersededError as exc:   # stop training: the run belongs to a later one
+                superseded.append(str(exc))
+                raise
             except Exception as exc:  # storage hiccup: keep training, the next push retries
                 print(f"gsrl: warning: could not copy the run to {uri}: {_first_line(exc)}",
                       flush=True)
 
         outcome = run_job(replace(job, run_dir=str(local), resume=bool(complete)),
                           on_checkpoint=sync)
-        if outcome.signal is not None:
-            # SIGTERM/SIGINT (a node being drained, Ray stopping the worker): train wrote a
-            # checkpoint at the episode's end and stopped. Storage keeps the run resumable
-            # (no error.txt), then the signal does what it would have done without train's
-            # handler: Ray's own ends the worker, so Ray retries the task, which resumes
-            (local / "error.txt").unlink(missing_ok=True)
-            store.push(job.name, local)
-            os.kill(os.getpid(), outcome.signal)
-            return outcome
-        store.push(job.name, local)
-        return outcome
+        if superseded:
+            return RunOutcome(job.name, "held", outcome.seconds, error=superseded[0])
+        try:
+            return _push_outcome(store, job, local, attempt, outcome)
+        except SupersededError as exc:
+            return RunOutcome(job.name, "held", outcome.seconds, error=str(exc))
     finally:
+        lock.release()
         shutil.rmtree(local, ignore_errors=True)
+
+
+def _push_outcome(store: RunStorage, job: RunJob, local: Path, attempt: int,
+                  outcome: RunOutcome) -> RunOutcome:
+    """The last push of an attempt that ran to its end (or was stopped by a signal).
+
+    :raises SupersededError: a later attempt claimed the run meanwhile
+    """
+    if outcome.signal is not None:
+        # SIGTERM/SIGINT (a node being drained, Ray stopping the worker): train wrote a
+        # checkpoint at the episode's end and stopped. Storage keeps the run resumable
+        # (no error.txt), then the signal does what it would have done without train's
+        # handler: Ray's own ends the worker, so Ray retries the task, which resumes
+        (local / "error.txt").unlink(missing_ok=True)
+        store.push(job.name, local, attempt)
+        os.kill(os.getpid(), outcome.signal)
+        return outcome
+    store.push(job.name, local, attempt)
+    return outcome

@@ -29,6 +29,14 @@ continues from it (also after its task used up its retries); a failed one, or on
 usable checkpoint, is deleted there and started afresh. A finished run there whose
 configuration differs stops the sweep, as above.
 
+**One writer per run.** A run directory another live process holds (:mod:`gsrl.run_lock`: the
+same sweep in another terminal, a ``gsrl train --resume`` of it) is neither deleted nor
+trained: it is reported as held by that process (host, pid) and the sweep exits with code 1
+once the other runs are done; re-running the same command after that process ends picks it up
+by the rule above. The driver holds each run's lock while it prepares the run (and, on Ray,
+until the run's task has ended and its files are copied back); a worker holds it while it
+trains.
+
 **Failures.** A run whose configuration does not validate (an unknown algorithm, a bad
 ``--set`` value, an unknown env) is recorded as failed with its one-line error without being
 started; a run that raises while training is recorded the same way by its worker. Neither
@@ -57,6 +65,8 @@ from gsrl.experiments.backends import BACKENDS, DEFAULT_MAX_RETRIES, run_local, 
 from gsrl.experiments.runner import RunJob, RunOutcome, write_error
 from gsrl.experiments.specs import RunSpec, parse_algo_sets, plan_runs
 from gsrl.experiments.storage import RunStorage, open_storage
+from gsrl.run_lock import LOCK_FILE, RunLock, RunLockedError
+from gsrl.run_lock import acquire as acquire_run_lock
 from gsrl.summary import RUNS_SUBDIR, run_status, write_sweep_summary
 
 IGNORED_FOR_RESUME = frozenset({"threads", "progress_bar"})
@@ -78,6 +88,8 @@ class SweepResult:
     stopped: dict[str, int] = field(default_factory=dict)
     """run name -> the signal (SIGINT/SIGTERM) that stopped it after a checkpoint: unfinished,
     not failed; re-running the same command resumes it"""
+    held: dict[str, str] = field(default_factory=dict)
+    """run name -> the other live process that holds its directory (not run here)"""
     summary_md: Path | None = None
     plots: list[Path] = field(default_factory=list)
 
@@ -346,45 +358,61 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
         "started": time.strftime("%Y-%m-%d %H:%M:%S")}, indent=2))
 
     jobs: list[RunJob] = []
-    for spec in specs:
-        if spec.name in result.skipped:
-            continue
-        run_dir = runs_root / spec.name
-        planned = resolved[spec.name]
-        if backend == "local" and planned is not None and _resumable(run_dir, planned):
-            jobs.append(RunJob(spec.name, str(run_dir), planned, resume=True))
-            continue
-        if run_dir.exists():
-            shutil.rmtree(run_dir)  # failed, or unfinished without a checkpoint: start afresh
-        run_dir.mkdir(parents=True)
-        error = errors.get(spec.name, "")
-        record = json.dumps(_spec_record(spec, resolved[spec.name], error), indent=2)
-        (run_dir / "spec.json").write_text(record)
-        if store is not None and spec.name in from_store:
-            store.collect(spec.name, run_dir)   # finished in storage: copy it, keep it
-            result.skipped.append(spec.name)
-            continue
-        if store is not None and spec.name in resumable_in_store:
-            assert planned is not None
-            jobs.append(RunJob(spec.name, str(run_dir), planned, resume=True))
-            continue
-        if store is not None and not error:
-            store.remove(spec.name)  # failed or without a usable checkpoint there: afresh
-            store.write_text(spec.name, "spec.json", record)
-        if error:
-            write_error(run_dir, error, "the configuration did not validate; the run was "
-                                        "not started")
-            result.failed[spec.name] = error
-        else:
-            config = resolved[spec.name]
-            assert config is not None
-            jobs.append(RunJob(spec.name, str(run_dir), config))
+    locks: dict[str, RunLock] = {}
+    _room_for_locks(len(specs))
+    try:
+        for spec in specs:
+            if spec.name in result.skipped:
+                continue
+            run_dir = runs_root / spec.name
+            try:   # nobody else starts, deletes or trains it while it is prepared here
+                locks[spec.name] = acquire_run_lock(run_dir)
+            except RunLockedError as exc:
+                result.held[spec.name] = f"held by {exc.holder.describe()}"
+                continue
+            planned = resolved[spec.name]
+            if backend == "local" and planned is not None and _resumable(run_dir, planned):
+                jobs.append(RunJob(spec.name, str(run_dir), planned, resume=True))
+                continue
+            if run_dir.exists():
+                _clear(run_dir)  # failed, or unfinished without a checkpoint: start afresh
+            run_dir.mkdir(parents=True, exist_ok=True)
+            error = errors.get(spec.name, "")
+            record = json.dumps(_spec_record(spec, resolved[spec.name], error), indent=2)
+            (run_dir / "spec.json").write_text(record)
+            if store is not None and spec.name in from_store:
+                store.collect(spec.name, run_dir)   # finished in storage: copy it, keep it
+                result.skipped.append(spec.name)
+                continue
+            if store is not None and spec.name in resumable_in_store:
+                assert planned is not None
+                jobs.append(RunJob(spec.name, str(run_dir), planned, resume=True))
+                continue
+            if store is not None and not error:
+                store.remove(spec.name)  # failed or without a usable checkpoint there: afresh
+                store.write_text(spec.name, "spec.json", record)
+            if error:
+                write_error(run_dir, error, "the configuration did not validate; the run was "
+                                            "not started")
+                result.failed[spec.name] = error
+            else:
+                config = resolved[spec.name]
+                assert config is not None
+                jobs.append(RunJob(spec.name, str(run_dir), config))
+    except BaseException:
+        _release(locks)
+        raise
 
     con.print(f"gsrl compare: {len(specs)} runs ({len(envs)} env(s) x {len(algos)} algo(s) x "
               f"{len(seed_list)} seed(s)) -> {root}")
     if result.skipped:
         con.print(f"  {len(result.skipped)} finished already: kept")
+    for name, holder in result.held.items():
+        con.print(f"  {name}: {holder}, another process trains it: not run here",
+                  markup=False)
     for name, why in restarted.items():
+        if name in result.held:
+            continue
         con.print(f"  {name}: in {store.uri if store else ''} but {why}: started afresh",
                   markup=False)
     by_label: Counter[tuple[str, str]] = Counter(
@@ -406,11 +434,19 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
                   MofNCompleteColumn(), TextColumn("runs"), TimeElapsedColumn(),
                   console=con, transient=False) as bar:
         task = bar.add_task("sweep", total=len(specs),
-                            completed=len(result.skipped) + len(result.failed))
+                            completed=len(result.skipped) + len(result.failed)
+                            + len(result.held))
 
         def on_done(outcome: RunOutcome) -> None:
             bar.advance(task)
-            if outcome.status == "finished":
+            lock = locks.pop(outcome.name, None)   # Ray: its files are back in run_dir
+            if lock is not None:
+                lock.release()
+            if outcome.status == "held":
+                result.held[outcome.name] = outcome.error
+                bar.console.print(f"  [bold yellow]HELD[/] {escape(outcome.name)}: "
+                                  f"{escape(str(outcome.error))}; not run here")
+            elif outcome.status == "finished":
                 result.finished.append(outcome.name)
                 # run names hold labels such as gsrl[paper]: not rich markup
                 bar.console.print(f"  {done_line(outcome.name, outcome.seconds, outcome.summary)}",
@@ -424,17 +460,53 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
                 bar.console.print(f"  [bold red]FAILED[/] {escape(outcome.name)}: "
                                   f"{escape(str(outcome.error))}")
 
-        if backend == "ray":
-            run_ray(jobs, n_workers, on_done, address=address, storage=store,
-                    max_retries=max_retries)
-        else:
-            run_local(jobs, n_workers, on_done)
+        try:
+            if backend == "ray":   # the tasks run elsewhere: the driver keeps the locks
+                run_ray(jobs, n_workers, on_done, address=address, storage=store,
+                        max_retries=max_retries)
+            else:   # the workers take the locks themselves
+                _release(locks)
+                run_local(jobs, n_workers, on_done)
+        finally:
+            _release(locks)
     con.print(f"gsrl compare: {len(result.finished)} run(s) finished in "
               f"{time.perf_counter() - started:.0f}s, {len(result.failed)} failed, "
               f"{len(result.stopped)} stopped (checkpointed; re-run to resume), "
-              f"{len(result.skipped)} kept")
+              f"{len(result.skipped)} kept" + (f", {len(result.held)} held by another process"
+                                               if result.held else ""))
     result.summary_md, result.plots = write_outputs(root, title, con)
     return result
+
+
+def _clear(run_dir: Path) -> None:
+    """Delete what a run directory holds, except its lock file (held by the caller)."""
+    for item in run_dir.iterdir():
+        if item.name == LOCK_FILE:
+            continue
+        if item.is_dir() and not item.is_symlink():
+            shutil.rmtree(item)
+        else:
+            item.unlink()
+
+
+def _room_for_locks(n: int) -> None:
+    """Raise this process's open-file limit (up to the hard limit) so that it can hold ``n``
+    run locks (one open file each) beside what Ray and the rest keep open."""
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    want = n + 1024
+    if soft != resource.RLIM_INFINITY and soft < want:
+        top = want if hard == resource.RLIM_INFINITY else min(want, hard)
+        try:
+            resource.setrlimit(resource.RLIMIT_NOFILE, (max(soft, top), hard))
+        except (ValueError, OSError):   # pragma: no cover - the limit stays as it was
+            pass
+
+
+def _release(locks: dict[str, RunLock]) -> None:
+    while locks:
+        locks.popitem()[1].release()
 
 
 def write_outputs(root: Path, title: str = "", console: Console | None = None
