@@ -45,6 +45,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from gsrl import state as tree_state
 from gsrl.agent import Agent
 from gsrl.baselines.map import PlannerWrapper
+from gsrl.run_files import RunWriteError
 from gsrl.sb3.callbacks import EpisodeStatsCallback, EvalReporter
 from gsrl.sb3.checkpoint import (
     Checkpoint,
@@ -59,7 +60,7 @@ from gsrl.sb3.log_formats import count_csv_rows
 from gsrl.sb3.map_callback import MapSnapshotCallback
 from gsrl.sb3.normalize import dummy_of, find_normaliser, normaliser_state, set_normaliser_state
 
-__all__ = ["RunCheckpointer", "restore_run", "signal_name"]
+__all__ = ["RunCheckpointer", "finishes_run", "restore_run", "signal_name"]
 
 _BUFFER_SHARED = ("feed",)   # buffer attributes restored with the proposer, not the buffer
 
@@ -291,12 +292,19 @@ class RunCheckpointer(BaseCallback):
                  "run": rest_tree, "callbacks": self.parts.callback_state(),
                  "checkpointer": {"next_due": self.next_due},
                  "csv_rows": count_csv_rows(self.run_dir / "progress.csv"),
-                 "elapsed": self.elapsed()}
+                 "elapsed": self.elapsed(),
+                 # the budget of the learn() call that wrote it (see finishes_run)
+                 "target_steps": int(getattr(model, "_total_timesteps", 0))}
         all_arrays = {**arrays, **buffer_arrays, **rest_arrays}
         all_tensors = {"model": model_torch, "episode": tensors, "run": rest_tensors}
         step = int(model.num_timesteps)
-        path = write_checkpoint(self.run_dir, step, self.meta, state, all_arrays, all_tensors,
-                                keep=self.keep)
+        try:
+            path = write_checkpoint(self.run_dir, step, self.meta, state, all_arrays,
+                                    all_tensors, keep=self.keep)
+        except OSError as exc:   # the checkpoints written before are untouched
+            raise RunWriteError(f"checkpoint step_{step:010d}",
+                                self.run_dir / "checkpoints" / f"step_{step:010d}", exc
+                                ) from None
         self.written.append(path)
         self.pending = None
         if self.next_due is not None:
@@ -383,6 +391,14 @@ def restore_run(ckpt: Checkpoint, agent: Agent, eval_env: VecEnv,
         checkpointer.elapsed_before = float(state["elapsed"])
     _set_global_rngs(rest["rngs"])
     return state
+
+
+def finishes_run(ckpt: Checkpoint, steps: int, run_dir: Path) -> bool:
+    """Whether resuming ``ckpt`` to ``steps`` only has the final files to write: the run has
+    no ``summary.json`` and ``ckpt`` was written at the end of training to that budget (its
+    final save failed, e.g. on a full disk, or the process died during it)."""
+    return (not (Path(run_dir) / "summary.json").is_file()
+            and ckpt.step >= steps == int(ckpt.state.get("target_steps", -1)))
 
 
 def signal_name(signum: int) -> str:

@@ -48,8 +48,9 @@ from gsrl.envs.presets import get_preset, make_env
 from gsrl.final_model import FINAL_DIR, save_final_model
 from gsrl.plotting import plot_learning_curve
 from gsrl.run_dirs import check_env_id, check_run_dir
+from gsrl.run_files import RunWriteError, stopped_by_write, write_text_file
 from gsrl.run_lock import RunLockSlot
-from gsrl.run_state import RunCheckpointer, restore_run, signal_name
+from gsrl.run_state import RunCheckpointer, finishes_run, restore_run, signal_name
 from gsrl.sb3.agents import resolve_backbone
 from gsrl.sb3.callbacks import (
     EVAL_STREAM,
@@ -80,12 +81,16 @@ class RunStopped(Exception):
     NaN/inf (the newest checkpoint, written before it, is the last good state).
 
     :param message: one line for the user (step, checkpoint, how to resume)
-    :param exit_code: 128 + the signal number, as shells report it; 1 for a NaN/inf
+    :param exit_code: 128 + the signal number, as shells report it; 1 for a NaN/inf or a
+        failed write
+    :param resumable: the run can continue from its newest checkpoint once the cause is fixed
+        (a failed write): a sweep keeps it unfinished instead of recording it failed
     """
 
-    def __init__(self, message: str, exit_code: int):
+    def __init__(self, message: str, exit_code: int, resumable: bool = False):
         super().__init__(message)
         self.exit_code = exit_code
+        self.resumable = resumable
 
 
 def run_identity(config: TrainConfig) -> dict[str, Any]:
@@ -206,8 +211,9 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     :param on_checkpoint: called with each checkpoint directory right after it is written
     :raises ConfigError: bad config, or nothing to resume
     :raises RunLockedError: another live process trains in ``run_dir`` (a ConfigError)
-    :raises RunStopped: SIGINT/SIGTERM arrived (a checkpoint was written first), or a NaN/inf
-        in an observation, reward, loss or parameter (named, with its step)
+    :raises RunStopped: SIGINT/SIGTERM arrived (a checkpoint was written first), a NaN/inf
+        in an observation, reward, loss or parameter (named, with its step), or a write failed
+        (disk full, permission denied: the path and the cause; earlier checkpoints are intact)
     """
     with RunLockSlot(run_dir) as lock:   # one writer per run directory
         return _train(config, run_dir, overwrite, echo, resume, announce, on_checkpoint, lock)
@@ -231,7 +237,7 @@ def _train(config: TrainConfig, run_dir: str | Path, overwrite: bool, echo: bool
             ckpt = find_checkpoint(path, expect=expect)
         except CheckpointError as exc:
             raise ConfigError(str(exc)) from None
-        if ckpt.step >= config.steps:
+        if ckpt.step >= config.steps and not finishes_run(ckpt, config.steps, path):
             ckpt.close()
             raise ConfigError(f"the run in {str(path)!r} already has {ckpt.step} steps; give "
                               f"--steps larger than {ckpt.step} to extend it")
@@ -300,7 +306,7 @@ def _train(config: TrainConfig, run_dir: str | Path, overwrite: bool, echo: bool
     if on_main_thread:
         checkpointer.install_signal_handlers()
     try:
-        model.learn(total_timesteps=config.steps - model.num_timesteps,
+        model.learn(total_timesteps=max(0, config.steps - model.num_timesteps),
                     callback=CallbackList([*([policy_cb] if policy_cb else []), eval_cb,
                                            stats_cb, maps_cb, guard, checkpointer]),
                     progress_bar=config.progress_bar, log_interval=4,
@@ -312,6 +318,12 @@ def _train(config: TrainConfig, run_dir: str | Path, overwrite: bool, echo: bool
         where = (f"the last good checkpoint is {good.name}; continue with: gsrl train "
                  f"--resume {path}") if good else "no checkpoint was written before it"
         raise RunStopped(f"{exc}; training stopped; {where}", exit_code=1) from None
+    except OSError as exc:   # a checkpoint (or a log) could not be written
+        if not isinstance(exc, RunWriteError) and exc.filename is None:
+            raise
+        raise RunStopped(stopped_by_write(exc, path, int(model.num_timesteps),
+                                          _newest_checkpoint(path)), exit_code=1,
+                         resumable=True) from None
     finally:
         if on_main_thread:
             checkpointer.restore_signal_handlers()
@@ -326,8 +338,13 @@ def _train(config: TrainConfig, run_dir: str | Path, overwrite: bool, echo: bool
         raise RunStopped(f"stopped by {signal_name(checkpointer.signal)} at step "
                          f"{model.num_timesteps}; {where}; continue with: gsrl train --resume "
                          f"{path}", exit_code=128 + int(checkpointer.signal))
-    save_final_model(path, model, run_identity(config), find_normaliser(env))
-    summary = write_summary(path, config, seconds, int(model.num_timesteps))
+    try:   # summary.json last: it marks the run finished
+        save_final_model(path, model, run_identity(config), find_normaliser(env))
+        summary = write_summary(path, config, seconds, int(model.num_timesteps))
+    except OSError as exc:
+        raise RunStopped(stopped_by_write(exc, path, int(model.num_timesteps),
+                                          _newest_checkpoint(path)), exit_code=1,
+                         resumable=True) from None
     return RunResult(path, model, summary)
 
 
@@ -360,8 +377,8 @@ def write_summary(path: Path, config: TrainConfig, seconds: float, timesteps: in
         "seconds_per_env_step": seconds / max(timesteps, 1),
         **curve_summary(np.asarray(steps), np.asarray(rates)),
     }
-    (path / "summary.json").write_text(json.dumps(summary, indent=2))
     if progress.exists():
         plot_learning_curve(progress, path / "learning_curve.png",
                             title=f"{config.env} / {config.algo} / seed {config.seed}")
+    write_text_file(path / "summary.json", json.dumps(summary, indent=2))
     return summary

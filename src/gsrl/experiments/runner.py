@@ -148,8 +148,10 @@ def _run_locked(job: RunJob, path: Path, notices: list[str],
             message = one_line_error(exc)
             details = traceback.format_exc()
             code = exc.exit_code if isinstance(exc, RunStopped) else 0
-            if code > 128:   # SIGINT/SIGTERM after its checkpoint: unfinished, not failed,
-                log.write(f"gsrl: run stopped: {message}\n")   # so the sweep resumes it
+            # SIGINT/SIGTERM after its checkpoint, or a write that failed (disk full): the
+            # run is unfinished, not failed, so the sweep resumes it
+            if code > 128 or getattr(exc, "resumable", False):
+                log.write(f"gsrl: run stopped: {message}\n")
             else:
                 log.write(f"gsrl: run failed: {message}\n{details}")
                 write_error(path, message, details)
