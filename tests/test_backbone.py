@@ -5,6 +5,7 @@ in a gradient step."""
 from __future__ import annotations
 
 import copy
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from gsrl.agent import make_agent
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
 from gsrl.envs.presets import make_env, robotics_available
-from gsrl.evaluate import evaluate_run
+from gsrl.evaluate import evaluate_run, load_run
 from gsrl.sb3.agents import ExploringDDPG, value_function
 from gsrl.sb3.her_update import (
     actor_objective,
@@ -395,9 +396,16 @@ def test_a_run_saves_the_statistics_and_gsrl_eval_uses_them(tmp_path: Path) -> N
         for key, value in live.items():
             np.testing.assert_array_equal(saved[key], value)
     assert evaluate_run(tmp_path / "run", episodes=1).episodes == 1
+    # gsrl eval reads them from the final model (model/), which holds them too
+    loaded = find_normaliser(load_run(tmp_path / "run").eval_env)
+    for key, value in normaliser_state(loaded).items():
+        np.testing.assert_array_equal(live[key], value)
     (tmp_path / "run" / "normaliser.npz").unlink()
+    assert evaluate_run(tmp_path / "run", episodes=1).episodes == 1
+    # a run of an older gsrl (model.zip only) needs normaliser.npz beside it
+    shutil.rmtree(tmp_path / "run" / "model")
     with pytest.raises(ConfigError, match=r"normaliser\.npz"):
-        evaluate_run(tmp_path / "run", episodes=1)
+        evaluate_run(tmp_path / "run", episodes=1, trust_pickle=True)
 
 
 @pytest.mark.parametrize(("key", "value"), [("normalize_clip", 0.0), ("normalize_clip", -1.0),

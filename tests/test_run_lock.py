@@ -20,7 +20,7 @@ import pytest
 import yaml
 
 from cli_helpers import gsrl_here
-from gsrl.config import TrainConfig
+from gsrl.config import ConfigError, TrainConfig
 from gsrl.run_dirs import check_run_dir
 from gsrl.run_lock import LOCK_FILE, RunLockedError, RunLockSlot, acquire, holder_of
 from gsrl.sb3.checkpoint import list_checkpoints
@@ -121,6 +121,12 @@ def test_the_lock_is_reentrant_in_one_process_and_released_by_the_last(tmp_path:
     assert probe.returncode != 0 and "RunLockedError" in probe.stderr   # still held
     outer.release()
     assert (tmp_path / LOCK_FILE).read_text() == "" and holder_of(tmp_path) is None
+
+
+def test_a_run_directory_that_cannot_be_locked_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / LOCK_FILE).mkdir()   # stands for a file that cannot be opened for writing
+    with pytest.raises(ConfigError, match="cannot take the lock of run directory"):
+        acquire(tmp_path)
 
 
 def test_a_lock_file_alone_is_not_a_run(tmp_path: Path) -> None:

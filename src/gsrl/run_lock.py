@@ -131,8 +131,8 @@ def holder_of(run_dir: str | Path) -> Holder | None:
             fd = os.open(path, os.O_RDWR)
         except PermissionError:   # a run of another user: reading is enough
             fd = os.open(path, os.O_RDONLY)
-    except (FileNotFoundError, NotADirectoryError):
-        return None
+    except OSError:
+        return None   # none, or unreadable: acquire() says why it cannot take it
     try:
         got = _try_flock(fd)
         if got:
@@ -203,8 +203,12 @@ def acquire(run_dir: str | Path, notice: Any = _notice) -> RunLock:
     if held is not None:
         held._count += 1
         return held
-    run.mkdir(parents=True, exist_ok=True)
-    fd = os.open(run / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        run.mkdir(parents=True, exist_ok=True)
+        fd = os.open(run / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise ConfigError(f"cannot take the lock of run directory {str(run)!r} "
+                          f"({str(run / LOCK_FILE)!r}): {exc.strerror or exc}") from None
     try:
         got = _try_flock(fd)
         left = _parse(_read(fd))
