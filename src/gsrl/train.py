@@ -7,8 +7,11 @@ Run directory layout::
       progress.csv        SB3 logger rows (train/, rollout/, goal/, eval/ keys)
       events.out.tfevents.*  TensorBoard
       evaluations.npz     per-evaluation episode results (SB3 EvalCallback)
-      model.zip           final checkpoint (SB3 format)
-      normaliser.npz      the input normaliser's statistics (``normalize``; gsrl eval needs them)
+      model/              final model, pickle-free (what gsrl eval loads; :mod:`gsrl.final_model`)
+      model.zip           final model in SB3's format (for SB3 users; gsrl never unpickles it
+                          unless told to)
+      normaliser.npz      the input normaliser's statistics (``normalize``)
+      run.lock            held by the process training the run (:mod:`gsrl.run_lock`)
       summary.json        steps to 0.5/0.8/0.9 success, final/best success, wall-clock
       learning_curve.png  evaluation success vs env steps
       maps/episode_{n:05d}.npz  the map after n training episodes, n in ``map_episodes``
@@ -42,10 +45,13 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 from gsrl.agent import Agent, make_agent
 from gsrl.config import ConfigError, TrainConfig
 from gsrl.envs.presets import make_env
+from gsrl.final_model import FINAL_DIR, save_final_model
 from gsrl.plotting import plot_learning_curve
 from gsrl.resolve import resolve_config
 from gsrl.run_dirs import check_env_id, check_run_dir
-from gsrl.run_state import RunCheckpointer, restore_run, signal_name
+from gsrl.run_files import RunWriteError, stopped_by_write, write_text_file
+from gsrl.run_lock import RunLockSlot
+from gsrl.run_state import RunCheckpointer, finishes_run, restore_run, signal_name
 from gsrl.sb3.callbacks import (
     EVAL_STREAM,
     EpisodeStatsCallback,
@@ -57,7 +63,7 @@ from gsrl.sb3.checkpoint import CheckpointError, find_checkpoint, list_checkpoin
 from gsrl.sb3.guards import FiniteCheckWrapper, FiniteLossCallback, NonFiniteError
 from gsrl.sb3.log_formats import continued_logger
 from gsrl.sb3.map_callback import MapSnapshotCallback
-from gsrl.sb3.normalize import GoalVecNormalize, dummy_of, find_normaliser, save_normaliser_file
+from gsrl.sb3.normalize import GoalVecNormalize, dummy_of, find_normaliser
 from gsrl.summary import curve_summary, read_eval_curve
 
 
@@ -75,12 +81,16 @@ class RunStopped(Exception):
     NaN/inf (the newest checkpoint, written before it, is the last good state).
 
     :param message: one line for the user (step, checkpoint, how to resume)
-    :param exit_code: 128 + the signal number, as shells report it; 1 for a NaN/inf
+    :param exit_code: 128 + the signal number, as shells report it; 1 for a NaN/inf or a
+        failed write
+    :param resumable: the run can continue from its newest checkpoint once the cause is fixed
+        (a failed write): a sweep keeps it unfinished instead of recording it failed
     """
 
-    def __init__(self, message: str, exit_code: int):
+    def __init__(self, message: str, exit_code: int, resumable: bool = False):
         super().__init__(message)
         self.exit_code = exit_code
+        self.resumable = resumable
 
 
 def run_identity(config: TrainConfig) -> dict[str, Any]:
@@ -103,6 +113,7 @@ def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
         for events in path.glob("events.out.tfevents.*"):
             events.unlink()
         shutil.rmtree(path / "checkpoints", ignore_errors=True)
+        shutil.rmtree(path / FINAL_DIR, ignore_errors=True)
     path.mkdir(parents=True, exist_ok=True)
     return path
 
@@ -169,19 +180,30 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
         "started" line printed there is never followed by a bad-input error
     :param on_checkpoint: called with each checkpoint directory right after it is written
     :raises ConfigError: bad config, or nothing to resume
-    :raises RunStopped: SIGINT/SIGTERM arrived (a checkpoint was written first), or a NaN/inf
-        in an observation, reward, loss or parameter (named, with its step)
+    :raises RunLockedError: another live process trains in ``run_dir`` (a ConfigError)
+    :raises RunStopped: SIGINT/SIGTERM arrived (a checkpoint was written first), a NaN/inf
+        in an observation, reward, loss or parameter (named, with its step), or a write failed
+        (disk full, permission denied: the path and the cause; earlier checkpoints are intact)
     """
+    with RunLockSlot(run_dir) as lock:   # one writer per run directory
+        return _train(config, run_dir, overwrite, echo, resume, announce, on_checkpoint, lock)
+
+
+def _train(config: TrainConfig, run_dir: str | Path, overwrite: bool, echo: bool,
+           resume: bool, announce: Callable[[], None] | None,
+           on_checkpoint: Callable[[Path], None] | None, lock: RunLockSlot) -> RunResult:
     config = resolve_config(config)
     check_env_id(config.env)
     ckpt = None
     if resume:
         path = Path(run_dir)
+        if list_checkpoints(path):
+            lock.acquire()   # before reading what another process may be writing
         try:
             ckpt = find_checkpoint(path, expect=run_identity(config))
         except CheckpointError as exc:
             raise ConfigError(str(exc)) from None
-        if ckpt.step >= config.steps:
+        if ckpt.step >= config.steps and not finishes_run(ckpt, config.steps, path):
             ckpt.close()
             raise ConfigError(f"the run in {str(path)!r} already has {ckpt.step} steps; give "
                               f"--steps larger than {ckpt.step} to extend it")
@@ -192,6 +214,7 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     agent = build_agent(config)   # bad settings fail here, before anything is written
     model, env = agent.model, agent.env
     config = agent.config
+    lock.acquire()
     if announce is not None:
         announce()
     if ckpt is None:
@@ -249,7 +272,7 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
     if on_main_thread:
         checkpointer.install_signal_handlers()
     try:
-        model.learn(total_timesteps=config.steps - model.num_timesteps,
+        model.learn(total_timesteps=max(0, config.steps - model.num_timesteps),
                     callback=CallbackList([*([policy_cb] if policy_cb else []), eval_cb,
                                            stats_cb, maps_cb, guard, checkpointer]),
                     progress_bar=config.progress_bar, log_interval=4,
@@ -261,6 +284,12 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
         where = (f"the last good checkpoint is {good.name}; continue with: gsrl train "
                  f"--resume {path}") if good else "no checkpoint was written before it"
         raise RunStopped(f"{exc}; training stopped; {where}", exit_code=1) from None
+    except OSError as exc:   # a checkpoint (or a log) could not be written
+        if not isinstance(exc, RunWriteError) and exc.filename is None:
+            raise
+        raise RunStopped(stopped_by_write(exc, path, int(model.num_timesteps),
+                                          _newest_checkpoint(path)), exit_code=1,
+                         resumable=True) from None
     finally:
         if on_main_thread:
             checkpointer.restore_signal_handlers()
@@ -275,11 +304,13 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
         raise RunStopped(f"stopped by {signal_name(checkpointer.signal)} at step "
                          f"{model.num_timesteps}; {where}; continue with: gsrl train --resume "
                          f"{path}", exit_code=128 + int(checkpointer.signal))
-    model.save(path / "model.zip")
-    norm = find_normaliser(env)
-    if norm is not None:
-        save_normaliser_file(norm, path)
-    summary = write_summary(path, config, seconds, int(model.num_timesteps))
+    try:   # summary.json last: it marks the run finished
+        save_final_model(path, model, run_identity(config), find_normaliser(env))
+        summary = write_summary(path, config, seconds, int(model.num_timesteps))
+    except OSError as exc:
+        raise RunStopped(stopped_by_write(exc, path, int(model.num_timesteps),
+                                          _newest_checkpoint(path)), exit_code=1,
+                         resumable=True) from None
     return RunResult(path, model, summary)
 
 
@@ -312,8 +343,8 @@ def write_summary(path: Path, config: TrainConfig, seconds: float, timesteps: in
         "seconds_per_env_step": seconds / max(timesteps, 1),
         **curve_summary(np.asarray(steps), np.asarray(rates)),
     }
-    (path / "summary.json").write_text(json.dumps(summary, indent=2))
     if progress.exists():
         plot_learning_curve(progress, path / "learning_curve.png",
                             title=f"{config.env} / {config.algo} / seed {config.seed}")
+    write_text_file(path / "summary.json", json.dumps(summary, indent=2))
     return summary
