@@ -93,7 +93,8 @@ RANGES: dict[str, tuple[float | None, bool, float | None, bool]] = {
 }
 # keys whose in-range values can still clash with another key's default (checked apart)
 CROSS = {"goalgan.r_min", "goalgan.r_max", "map.n_landmarks", "map.initial_samples",
-         "mega.cutoff_low", "mega.cutoff_high"}
+         "mega.cutoff_low", "mega.cutoff_high",
+         "gsrl.waypoint_hops"}  # waypoint_hops >= 1 while gsrl.eval_waypoints (the default)
 LAYERS = {"net_arch", "goalgan.generator_layers", "goalgan.discriminator_layers"}  # >= 1 each
 EPISODE_LISTS = {"map_episodes"}  # items >= 1, may be empty
 BOUNDS = {"goal_low", "goal_high"}  # finite, paired, low < high per dimension; may be empty
