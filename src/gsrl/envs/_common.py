@@ -1,10 +1,17 @@
-"""Shared pieces of the maze envs: the sparse goal reward and numpy raster drawing."""
+"""Shared pieces of the maze envs: the sparse goal reward, the base class both maze envs build
+on (:class:`MazeEnvBase`) and numpy raster drawing."""
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, ClassVar
 
+import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
+
+from gsrl.envs.custom_maze import resolve_layout
+from gsrl.envs.layouts import MazeLayout
 
 FREE_RGB = (255, 255, 255)
 WALL_RGB = (40, 40, 40)
@@ -83,6 +90,113 @@ class GoalRewardMixin:
         :param desired_goal: desired goal(s), same shape.
         """
         return 1.0 + sparse_goal_reward(achieved_goal, desired_goal, self.distance_threshold)
+
+
+class MazeEnvBase(GoalRewardMixin, gym.Env):
+    """What the point maze and the grid maze share: the layout, the checked constructor
+    arguments, the goal-space ``Dict`` observation space, the ``(obs, reward, info)`` of a
+    reset and a step, and ``render``'s handling of a missing ``render_mode``.
+
+    A subclass calls ``super().__init__(...)`` first, then :meth:`_set_goal_space` with its
+    upper bounds; it keeps the agent's state and implements ``_get_obs`` and ``_draw``. See
+    :class:`gsrl.envs.point_maze.PointMazeEnv` and :class:`gsrl.envs.grid_maze.GridMazeEnv` for
+    the arguments.
+    """
+
+    GOAL_MODES: ClassVar[tuple[str, ...]] = ("uniform", "far")
+    layout: MazeLayout
+    _goal: np.ndarray
+
+    def __init__(
+        self,
+        layout: str | MazeLayout,
+        goal_mode: str,
+        distance_threshold: float,
+        render_mode: str | None,
+        render_resolution: int,
+        maze: str | None,
+        maze_map: Sequence[Sequence[Any]] | None,
+        cell_size: float | None,
+        reset_cell: Sequence[int] | None,
+        goal_cell: Sequence[int] | None,
+    ) -> None:
+        super().__init__()
+        self.layout = resolve_layout(layout, maze, maze_map, cell_size, reset_cell, goal_cell)
+        self._check_layout(self.layout)
+        check_maze_arguments(type(self).__name__, goal_mode, self.GOAL_MODES,
+                             distance_threshold, render_mode, self.metadata["render_modes"],
+                             render_resolution)
+        self.goal_mode = goal_mode
+        self.distance_threshold = float(distance_threshold)
+        self.render_mode = render_mode
+
+    def _check_layout(self, layout: MazeLayout) -> None:
+        """Refuse a layout this env cannot be built from (default: every layout is fine).
+
+        :raises ValueError: naming what is wrong with it
+        """
+
+    def _set_goal_space(self, high: Sequence[float]) -> None:
+        """Bounds ``[0, 0] .. high`` (float32) of the position, which is the goal space, and
+        the ``Dict`` observation space of three such ``Box((2,))``."""
+        self._low = np.zeros(2, dtype=np.float32)
+        self._high = np.array(high, dtype=np.float32)
+        box = spaces.Box(self._low, self._high, shape=(2,), dtype=np.float32)
+        self.observation_space = spaces.Dict(
+            {"observation": box, "achieved_goal": box, "desired_goal": box}
+        )
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Goal/position space bounds ``(low, high)``: float32 copies of ``[0, 0]`` and the
+        upper corner (point maze ``[W, H]``, grid maze ``[W-1, H-1]``)."""
+        return self._low.copy(), self._high.copy()
+
+    def wall_rectangles(self) -> list[tuple[float, float, float, float]]:
+        """Wall rectangles ``(x0, y0, x1, y1)`` in world units, the outer border excluded (in
+        the grid maze, cell ``(x, y)`` is the unit square ``[x, x+1] x [y, y+1]``, so its
+        centre is ``(x + 0.5, y + 0.5)``)."""
+        return self.layout.wall_rectangles()
+
+    @property
+    def goal(self) -> np.ndarray:
+        """Current desired goal, a copy (point maze: float32 position; grid maze: int64 cell)."""
+        return self._goal.copy()
+
+    def _get_obs(self) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def _draw(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _reset_result(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """``reset``'s return for the state just set: ``(obs, {"is_success": ...})``."""
+        obs = self._get_obs()
+        reward = self.compute_reward(obs["achieved_goal"], obs["desired_goal"], None)
+        return obs, {"is_success": 1.0 + float(reward)}
+
+    def _step_result(self) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """``step``'s return for the state just reached: never terminated (nor truncated here:
+        the ``TimeLimit`` wrapper truncates), the reward computed from the returned goals."""
+        obs = self._get_obs()
+        info: dict[str, Any] = {}
+        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+        info["is_success"] = 1.0 + reward
+        return obs, reward, False, False, info
+
+    def render(self) -> np.ndarray | None:
+        """Draw the maze: white free space, dark walls, red goal dot, blue agent dot.
+
+        :return: an ``(H_px, W_px, 3)`` uint8 array for ``render_mode="rgb_array"``, else
+            ``None`` (with a warning).
+        """
+        if self.render_mode is None:
+            gym.logger.warn(
+                "You are calling render() without a render_mode; "
+                'create the env with render_mode="rgb_array".'
+            )
+            return None
+        return self._draw()
 
 
 def blank_canvas(wall_mask: np.ndarray, pixels_per_cell: int) -> np.ndarray:

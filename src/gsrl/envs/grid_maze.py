@@ -4,21 +4,13 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Sequence
-from typing import Any, ClassVar
+from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from gsrl.envs._common import (
-    AGENT_RGB,
-    GOAL_RGB,
-    GoalRewardMixin,
-    blank_canvas,
-    check_maze_arguments,
-    draw_disk,
-)
-from gsrl.envs.custom_maze import check_grid_cell_size, resolve_layout
+from gsrl.envs._common import AGENT_RGB, GOAL_RGB, MazeEnvBase, blank_canvas, draw_disk
+from gsrl.envs.custom_maze import check_grid_cell_size
 from gsrl.envs.layouts import MazeLayout
 
 __all__ = ["ACTION_DELTAS", "ACTION_NAMES", "GridMazeEnv"]
@@ -34,7 +26,7 @@ ACTION_NAMES: tuple[str, ...] = ("E", "NE", "N", "NW", "W", "SW", "S", "SE", "st
 """Compass names of the actions, in action order (N = +y, E = +x)."""
 
 
-class GridMazeEnv(GoalRewardMixin, gym.Env):
+class GridMazeEnv(MazeEnvBase):
     """A discrete maze on integer cells: 8 moves plus stay, sparse goal rewards.
 
     The discrete-action maze of the paper (used with a DQN backbone), built from the same
@@ -112,7 +104,6 @@ class GridMazeEnv(GoalRewardMixin, gym.Env):
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012
-    GOAL_MODES: ClassVar[tuple[str, ...]] = ("uniform", "far")
 
     def __init__(
         self,
@@ -128,19 +119,12 @@ class GridMazeEnv(GoalRewardMixin, gym.Env):
         reset_cell: Sequence[int] | None = None,
         goal_cell: Sequence[int] | None = None,
     ) -> None:
-        super().__init__()
-        self.layout: MazeLayout = resolve_layout(layout, maze, maze_map, cell_size, reset_cell,
-                                                 goal_cell)
-        check_grid_cell_size(self.layout)
-        check_maze_arguments(type(self).__name__, goal_mode, self.GOAL_MODES,
-                             distance_threshold, render_mode, self.metadata["render_modes"],
-                             render_pixels_per_cell)
+        super().__init__(layout, goal_mode, distance_threshold, render_mode,
+                         render_pixels_per_cell, maze, maze_map, cell_size, reset_cell,
+                         goal_cell)
         if int(start_noise) != start_noise or start_noise < 0:
             raise ValueError(f"start_noise must be a non-negative integer, got {start_noise}")
-        self.goal_mode = goal_mode
         self.start_noise = int(start_noise)
-        self.distance_threshold = float(distance_threshold)
-        self.render_mode = render_mode
         self._ppc = int(render_pixels_per_cell)
 
         self.walls: np.ndarray = self.layout.rasterise(1.0)  # [y, x]
@@ -151,16 +135,14 @@ class GridMazeEnv(GoalRewardMixin, gym.Env):
         self.start_cell = self._cell_of(self.layout.start)
         self.far_goal_cell = self._cell_of(self.layout.far_goal)
 
-        self._low = np.zeros(2, dtype=np.float32)
-        self._high = np.array([self.width - 1, self.height - 1], dtype=np.float32)
-        box = spaces.Box(self._low, self._high, shape=(2,), dtype=np.float32)
-        self.observation_space = spaces.Dict(
-            {"observation": box, "achieved_goal": box, "desired_goal": box}
-        )
+        self._set_goal_space([self.width - 1, self.height - 1])
         self.action_space = spaces.Discrete(len(ACTION_DELTAS))
 
         self._cell = self.start_cell.copy()
         self._goal = self.far_goal_cell.copy()
+
+    def _check_layout(self, layout: MazeLayout) -> None:
+        check_grid_cell_size(layout)
 
     def _cell_of(self, point: tuple[float, float]) -> np.ndarray:
         cell = np.floor(np.asarray(point, dtype=np.float64)).astype(np.int64)
@@ -170,24 +152,9 @@ class GridMazeEnv(GoalRewardMixin, gym.Env):
 
     # ------------------------------------------------------------------ helpers
     @property
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Cell-coordinate bounds ``(low, high)``: float32 ``[0, 0]`` and ``[W-1, H-1]``."""
-        return self._low.copy(), self._high.copy()
-
-    def wall_rectangles(self) -> list[tuple[float, float, float, float]]:
-        """Wall rectangles ``(x0, y0, x1, y1)`` in world units; grid cell ``(x, y)`` is the unit
-        square ``[x, x+1] x [y, y+1]``, so its centre is ``(x + 0.5, y + 0.5)``."""
-        return self.layout.wall_rectangles()
-
-    @property
     def position(self) -> np.ndarray:
         """Current cell ``(x, y)`` (int64 copy)."""
         return self._cell.copy()
-
-    @property
-    def goal(self) -> np.ndarray:
-        """Current goal cell ``(x, y)`` (int64 copy)."""
-        return self._goal.copy()
 
     def is_free(self, cell: np.ndarray | tuple[int, int]) -> bool:
         """Whether ``cell`` is inside the grid and not a wall.
@@ -286,9 +253,7 @@ class GridMazeEnv(GoalRewardMixin, gym.Env):
             else:
                 goal = self._free_cells[self.np_random.integers(len(self._free_cells))].copy()
         self._cell, self._goal = start.astype(np.int64), goal.astype(np.int64)
-        obs = self._get_obs()
-        reward = self.compute_reward(obs["achieved_goal"], obs["desired_goal"], None)
-        return obs, {"is_success": 1.0 + float(reward)}
+        return self._reset_result()
 
     def step(
         self, action: int | np.integer | np.ndarray
@@ -299,24 +264,10 @@ class GridMazeEnv(GoalRewardMixin, gym.Env):
         :return: ``(obs, reward, terminated=False, truncated=False, info)``.
         """
         self._cell = self.move(self._cell, int(np.asarray(action).reshape(())))
-        obs = self._get_obs()
-        info: dict[str, Any] = {}
-        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
-        info["is_success"] = 1.0 + reward
-        return obs, reward, False, False, info
+        return self._step_result()
 
-    def render(self) -> np.ndarray | None:
-        """Draw the grid: white free cells, dark walls, red goal dot, blue agent dot.
-
-        :return: an ``(H * ppc, W * ppc, 3)`` uint8 array for ``render_mode="rgb_array"``,
-            else ``None``.
-        """
-        if self.render_mode is None:
-            gym.logger.warn(
-                "You are calling render() without a render_mode; "
-                'create the env with render_mode="rgb_array".'
-            )
-            return None
+    def _draw(self) -> np.ndarray:
+        """The grid as an ``(H * ppc, W * ppc, 3)`` image, one ``ppc`` square per cell."""
         img = blank_canvas(self.walls, self._ppc)
         draw_disk(img, self._goal + 0.5, 0.4, GOAL_RGB, self._ppc)
         draw_disk(img, self._cell + 0.5, 0.3, AGENT_RGB, self._ppc)

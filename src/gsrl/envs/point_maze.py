@@ -4,21 +4,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, ClassVar
+from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from gsrl.envs._common import (
-    AGENT_RGB,
-    GOAL_RGB,
-    GoalRewardMixin,
-    blank_canvas,
-    check_maze_arguments,
-    draw_disk,
-)
-from gsrl.envs.custom_maze import resolve_layout
+from gsrl.envs._common import AGENT_RGB, GOAL_RGB, MazeEnvBase, blank_canvas, draw_disk
 from gsrl.envs.layouts import MazeLayout
 
 __all__ = ["WALL_MARGIN", "PointMazeEnv"]
@@ -61,7 +52,7 @@ def _entry(px: float, py: float, dx: float, dy: float, box: Box4) -> tuple[float
     return max(t_enter, 0.0), axes
 
 
-class PointMazeEnv(GoalRewardMixin, gym.Env):
+class PointMazeEnv(MazeEnvBase):
     """A point moved by displacement actions through a 2D maze, with sparse goal rewards.
 
     The paper's 2D point U-maze (GSRL, Appendix F.2) and its S / M / L sizes (Fig. 6e), written
@@ -139,7 +130,6 @@ class PointMazeEnv(GoalRewardMixin, gym.Env):
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 30}  # noqa: RUF012
-    GOAL_MODES: ClassVar[tuple[str, ...]] = ("uniform", "far")
 
     def __init__(
         self,
@@ -155,27 +145,16 @@ class PointMazeEnv(GoalRewardMixin, gym.Env):
         reset_cell: Sequence[int] | None = None,
         goal_cell: Sequence[int] | None = None,
     ) -> None:
-        super().__init__()
-        self.layout: MazeLayout = resolve_layout(layout, maze, maze_map, cell_size, reset_cell,
-                                                 goal_cell)
-        check_maze_arguments(type(self).__name__, goal_mode, self.GOAL_MODES,
-                             distance_threshold, render_mode, self.metadata["render_modes"],
-                             render_pixels_per_unit)
+        super().__init__(layout, goal_mode, distance_threshold, render_mode,
+                         render_pixels_per_unit, maze, maze_map, cell_size, reset_cell,
+                         goal_cell)
         if start_noise < 0:
             raise ValueError(f"start_noise must be >= 0, got {start_noise}")
-        self.goal_mode = goal_mode
         self.start_noise = float(start_noise)
-        self.distance_threshold = float(distance_threshold)
-        self.render_mode = render_mode
         self._pixels_per_cell = round(self.layout.cell_size * int(render_pixels_per_unit))
 
         w, h = self.layout.width, self.layout.height
-        self._low = np.zeros(2, dtype=np.float32)
-        self._high = np.array([w, h], dtype=np.float32)
-        box = spaces.Box(self._low, self._high, shape=(2,), dtype=np.float32)
-        self.observation_space = spaces.Dict(
-            {"observation": box, "achieved_goal": box, "desired_goal": box}
-        )
+        self._set_goal_space([w, h])
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
         m = WALL_MARGIN
@@ -192,23 +171,9 @@ class PointMazeEnv(GoalRewardMixin, gym.Env):
 
     # ------------------------------------------------------------------ helpers
     @property
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Goal/position space bounds ``(low, high)``, float32 arrays ``[0, 0]`` and ``[W, H]``."""
-        return self._low.copy(), self._high.copy()
-
-    def wall_rectangles(self) -> list[tuple[float, float, float, float]]:
-        """Wall rectangles ``(x0, y0, x1, y1)`` in world units (outer border excluded)."""
-        return self.layout.wall_rectangles()
-
-    @property
     def position(self) -> np.ndarray:
         """Current position (float64 copy of the internal state)."""
         return self._pos.copy()
-
-    @property
-    def goal(self) -> np.ndarray:
-        """Current desired goal (float32 copy)."""
-        return self._goal.copy()
 
     def is_clear(self, point: np.ndarray | tuple[float, float]) -> bool:
         """Whether the point may be at ``point``: inside the maze and ``WALL_MARGIN`` off walls.
@@ -324,9 +289,7 @@ class PointMazeEnv(GoalRewardMixin, gym.Env):
                 goal = self._sample_free(None, 0.0)
         self._pos = start
         self._goal = goal.astype(np.float32)
-        obs = self._get_obs()
-        reward = self.compute_reward(obs["achieved_goal"], obs["desired_goal"], None)
-        return obs, {"is_success": 1.0 + float(reward)}
+        return self._reset_result()
 
     def step(
         self, action: np.ndarray
@@ -337,24 +300,10 @@ class PointMazeEnv(GoalRewardMixin, gym.Env):
         :return: ``(obs, reward, terminated=False, truncated=False, info)``.
         """
         self._pos = self.move(self._pos, action)
-        obs = self._get_obs()
-        info: dict[str, Any] = {}
-        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
-        info["is_success"] = 1.0 + reward
-        return obs, reward, False, False, info
+        return self._step_result()
 
-    def render(self) -> np.ndarray | None:
-        """Draw the maze: white free space, dark walls, red goal dot, blue agent dot.
-
-        :return: an ``(H_px, W_px, 3)`` uint8 array for ``render_mode="rgb_array"``, else
-            ``None``.
-        """
-        if self.render_mode is None:
-            gym.logger.warn(
-                "You are calling render() without a render_mode; "
-                'create the env with render_mode="rgb_array".'
-            )
-            return None
+    def _draw(self) -> np.ndarray:
+        """The maze as an image, ``render_pixels_per_unit`` pixels per world unit."""
         img = blank_canvas(self.layout.wall_cells, self._pixels_per_cell)
         ppu = self._pixels_per_cell / self.layout.cell_size
         draw_disk(img, self._goal, 0.5, GOAL_RGB, ppu)
