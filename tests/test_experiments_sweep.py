@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from collections.abc import Callable, Sequence
@@ -19,7 +20,7 @@ from gsrl.cli import app
 from gsrl.config import ConfigError, build_config
 from gsrl.experiments import sweep as sweep_module
 from gsrl.experiments.runner import RunJob, RunOutcome, run_job
-from gsrl.experiments.specs import base_algo, parse_algo_sets, plan_runs, split_list
+from gsrl.experiments.specs import base_algo, parse_algo_sets, parse_seeds, plan_runs, split_list
 from gsrl.experiments.sweep import compare, resolve_config
 from test_experiments_summary import fake_run
 
@@ -116,25 +117,68 @@ def test_an_interrupted_run_with_a_checkpoint_is_resumed_not_restarted(
     assert not sweep_module._resumable(interrupted, dict(planned, gamma=0.9))
 
 
-def test_unknown_algo_and_bad_set_are_recorded_and_the_rest_runs(tmp_path: Path,
-                                                                 backend: FakeBackend) -> None:
+def test_a_run_whose_override_does_not_validate_is_recorded_and_the_rest_runs(
+        tmp_path: Path, backend: FakeBackend) -> None:
     out = tmp_path / "sweep"
-    result = _compare(out, algos=("her", "nosuch", "gsrl"),
-                      algo_sets=["gsrl:gamma=abc"])
+    result = _compare(out, algos=("her", "gsrl"), algo_sets=["gsrl:gamma=abc"])
     assert backend.names == {"PointMaze-U__her__0", "PointMaze-U__her__1"}
-    assert set(result.failed) == {f"PointMaze-U__{a}__{s}" for a in ("nosuch", "gsrl")
-                                  for s in (0, 1)}
-    error = (out / "runs" / "PointMaze-U__nosuch__0" / "error.txt").read_text()
-    assert error.splitlines()[0].startswith("algo='nosuch' is not allowed; choose one of: ")
+    assert set(result.failed) == {"PointMaze-U__gsrl__0", "PointMaze-U__gsrl__1"}
+    error = (out / "runs" / "PointMaze-U__gsrl__0" / "error.txt").read_text()
+    assert error.splitlines()[0] == "gamma='abc' must be a number"
     assert result.failed["PointMaze-U__gsrl__1"] == "gamma='abc' must be a number"
     md = (out / "summary.md").read_text()
-    assert "`PointMaze-U__nosuch__0`: failed: algo='nosuch' is not allowed" in md
+    assert "`PointMaze-U__gsrl__0`: failed: gamma='abc' must be a number" in md
     assert "| PointMaze-U | `her` | 2/2 |" in md
     # fixing the override re-runs only the failed runs
     backend.jobs.clear()
     again = _compare(out, algos=("her", "gsrl"))
     assert backend.names == {"PointMaze-U__gsrl__0", "PointMaze-U__gsrl__1"}
     assert not again.failed
+
+
+@pytest.mark.parametrize("label", ["nosuch", "nosuch[x]"])
+def test_an_unknown_algorithm_stops_the_sweep_before_anything_is_written(
+        tmp_path: Path, backend: FakeBackend, label: str) -> None:
+    out = tmp_path / "sweep"
+    with pytest.raises(ConfigError, match=rf"^--algos '{re.escape(label)}': unknown algorithm "
+                                          r"'nosuch'; choose one of: her, gsrl, "):
+        _compare(out, algos=("her", label))
+    assert backend.jobs == [] and not out.exists()
+
+
+def test_seeds_are_a_count_a_list_or_a_range() -> None:
+    assert parse_seeds("3") == [0, 1, 2] and parse_seeds(" 1 ") == [0]
+    assert parse_seeds("10,11,12") == [10, 11, 12] and parse_seeds("7,") == [7]
+    assert parse_seeds("0-4") == [0, 1, 2, 3, 4] and parse_seeds("5-5") == [5]
+    assert parse_seeds("0-1, 7, 9-10") == [0, 1, 7, 9, 10]
+    for bad, message in (("", "expected a count (5), a list (10,11,12) or a range (0-4)"),
+                         ("x", "expected a count"), ("-3", "expected a count"),
+                         ("1.5", "expected a count"), ("0-", "expected a count"),
+                         (",", "expected a count"), ("0", "need at least 1 seed"),
+                         ("3-1", "the range '3-1' runs backwards"),
+                         ("1,2,1", "seed 1 given twice"), ("0-2,2", "seed 2 given twice"),
+                         ("0-4294967296", "seeds go up to 4294967295")):
+        with pytest.raises(ConfigError, match=re.escape(f"--seeds {bad!r}: {message}")):
+            parse_seeds(bad)
+    with pytest.raises(ConfigError, match="--seeds: 3 given twice"):
+        plan_runs(["PointMaze-U"], ["her"], [3, 3])   # the Python API's explicit seeds
+
+
+def test_compare_and_reproduce_run_the_seeds_given(
+        tmp_path: Path, backend: FakeBackend, capsys: pytest.CaptureFixture[str]) -> None:
+    from cli_helpers import gsrl_here
+
+    p = gsrl_here(capsys, "compare", "--envs", "PointMaze-U", "--algos", "her", "--seeds",
+                  "10,12", "--steps", "3000", "--out", str(tmp_path / "list"))
+    assert p.returncode == 0, p.stderr
+    assert backend.names == {"PointMaze-U__her__10", "PointMaze-U__her__12"}
+    assert json.loads((tmp_path / "list" / "sweep.json").read_text())["seeds"] == [10, 12]
+    backend.jobs.clear()
+    p = gsrl_here(capsys, "reproduce", "f5", "--seeds", "3-4", "--steps", "3000", "--out",
+                  str(tmp_path / "range"))
+    assert p.returncode == 0, p.stderr
+    assert backend.names == {f"PointMaze-U__{a}__{s}" for a in ("gsrl", "her") for s in (3, 4)}
+    assert "budget: 2 seeds x 3000 steps (overridden" in p.stdout
 
 
 def test_a_finished_run_with_another_configuration_stops_the_sweep(
@@ -181,11 +225,13 @@ def test_labels_and_override_parsing() -> None:
         parse_algo_sets(["gsrl=1"], ["gsrl"])
     with pytest.raises(ConfigError, match="'her' is not in --algos"):
         parse_algo_sets(["her:gamma=0.9"], ["gsrl"])
-    specs = plan_runs(["E1", "E2"], ["a", "b[x]"], [0, 1], 100, ["k=1"], {"b[x]": ["j=2"]})
-    assert [s.name for s in specs][:4] == ["E1__a__0", "E1__a__1", "E1__b[x]__0", "E1__b[x]__1"]
+    specs = plan_runs(["E1", "E2"], ["her", "cher[x]"], [0, 1], 100, ["k=1"],
+                      {"cher[x]": ["j=2"]})
+    assert [s.name for s in specs][:4] == ["E1__her__0", "E1__her__1", "E1__cher[x]__0",
+                                           "E1__cher[x]__1"]
     assert specs[2].sets == ("threads=1", "k=1", "j=2", "progress_bar=false")
     with pytest.raises(ConfigError, match="given twice"):
-        plan_runs(["E1"], ["a", "a"], [0])
+        plan_runs(["E1"], ["her", "her"], [0])
 
 
 def test_resolve_config_reports_unknown_envs_in_one_line() -> None:
@@ -281,6 +327,14 @@ CLI = CliRunner()
     (["compare", "--envs", "PointMaze-U", "--algos", "her", "--workers", "0"], "--workers 0"),
     (["compare", "--envs", "PointMaze-U", "--algos", "her", "--address", "auto"],
      "--address is for --backend ray"),
+    (["compare", "--envs", "PointMaze-U", "--algos", "her,foo"],
+     "--algos 'foo': unknown algorithm 'foo'; choose one of: her, gsrl, cher, goalgan, map, "
+     "mega"),
+    (["compare", "--envs", "PointMaze-U", "--algos", "her", "--seeds", "two"],
+     "--seeds 'two': expected a count (5), a list (10,11,12) or a range (0-4) of seeds"),
+    (["compare", "--envs", "PointMaze-U", "--algos", "her", "--seeds", "4-2"], "runs backwards"),
+    (["compare", "--envs", "PointMaze-U", "--algos", "her", "--seeds", "0"], "at least 1 seed"),
+    (["reproduce", "f5", "--seeds", "1,1"], "--seeds '1,1': seed 1 given twice"),
     (["reproduce", "fig99"], "unknown experiment 'fig99'"),
     (["plot", "/nonexistent"], "is not a sweep directory"),
     (["map", "/nonexistent"], "has no maps/ directory"),
@@ -294,17 +348,19 @@ def test_cli_errors_are_one_line_exit_2(args: list[str], message: str, tmp_path:
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("gsrl: error: "), result.stderr
     assert message in lines[0]
-    assert not (tmp_path / "out" / "runs").exists()
+    assert not (tmp_path / "out").exists()
 
 
 def test_compare_with_failed_runs_exits_1_after_writing_the_summary(
         tmp_path: Path, backend: FakeBackend) -> None:
     out = tmp_path / "out"
-    result = CLI.invoke(app, ["compare", "--envs", "PointMaze-U", "--algos", "her,nosuch",
-                              "--seeds", "1", "--steps", "3000", "--out", str(out)])
+    result = CLI.invoke(app, ["compare", "--envs", "PointMaze-U", "--algos", "her,gsrl",
+                              "--set-algo", "gsrl:gamma=abc", "--seeds", "1", "--steps", "3000",
+                              "--out", str(out)])
     assert result.exit_code == 1, result.stdout
     assert "gsrl: 1 of 2 runs failed" in result.stderr
-    assert "nosuch: 1 run(s) recorded as failed, not started: algo='nosuch'" in result.stdout
+    assert "gsrl: 1 run(s) recorded as failed, not started: gamma='abc' must be a number" \
+        in result.stdout
     assert backend.names == {"PointMaze-U__her__0"}
     assert (out / "summary.md").is_file()
 

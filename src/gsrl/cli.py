@@ -1,10 +1,11 @@
 """The ``gsrl`` command: ``train``, ``eval``, ``envs``, ``config``, and for sweeps ``compare``,
 ``reproduce``, ``plot``, ``map``.
 
-Bad input (unknown key, bad value, unknown env, malformed file) prints one line
-``gsrl: error: ...`` to stderr and exits with code 2, without touching existing runs. In a
-sweep, a run whose configuration fails (e.g. an unknown algorithm) is recorded as failed and the
-others go on; ``compare`` then exits with code 1.
+Bad input (unknown key, bad value, unknown env or algorithm, malformed file, bad seeds, a
+CUDA device on a machine without one) prints one line ``gsrl: error: ...`` to stderr and exits
+with code 2, without touching existing runs. In a sweep, a run whose configuration fails (e.g.
+a bad ``--set-algo`` value) is recorded as failed and the others go on; ``compare`` then exits
+with code 1.
 """
 
 from __future__ import annotations
@@ -286,6 +287,9 @@ def _exit_for(result: SweepResult) -> None:
         raise typer.Exit(code=128 + next(iter(result.stopped.values())))
 
 
+_SEEDS_HELP = "a count N (seeds 0 .. N-1), a list 10,11,12 or a range 0-4"
+"""The ``--seeds`` of compare and reproduce (:func:`gsrl.experiments.specs.parse_seeds`)."""
+
 # the Ray options of compare and reproduce
 _STORAGE = typer.Option(help="--backend ray: a path or URI every node can reach (a shared "
                         "path, file://, s3://, gs://, ... any pyarrow filesystem); runs "
@@ -300,7 +304,8 @@ def compare(
                                        "NAME[TAG] (a variant; its overrides via --set-algo)")],
     out: Annotated[Path, typer.Option(help="sweep directory (re-run the same command there "
                                       "to resume)")],
-    seeds: Annotated[int, typer.Option(help="seeds 0 .. N-1 per env and algorithm")] = 3,
+    seeds: Annotated[str, typer.Option(metavar="SEEDS", help=_SEEDS_HELP + " per env and "
+                                       "algorithm")] = "3",
     steps: Annotated[int | None, typer.Option(help="env steps per run (default: the "
                                               "config's)")] = None,
     config: Annotated[Path | None, typer.Option(help="YAML file of config keys")] = None,
@@ -321,17 +326,18 @@ def compare(
     max_retries: Annotated[int, _MAX_RETRIES] = 3,
 ) -> None:
     """Run algorithms x seeds x envs (resumable) and write summary.csv, summary.md and plots."""
-    from gsrl.experiments.specs import split_list
+    from gsrl.experiments.specs import parse_seeds, split_list
     from gsrl.experiments.sweep import compare as run_compare
 
     try:
+        seed_list = parse_seeds(seeds)
         if maze is not None:   # a bad maze or env stops the sweep before anything is written
             from gsrl.config import TrainConfig, resolve_maze
 
             for env_id in split_list(envs):
                 resolve_maze(TrainConfig(env=env_id, maze=str(maze))).validate()
             set_ = [*(set_ or []), f"maze={maze}"]
-        result = run_compare(split_list(envs), split_list(algos), seeds, out, steps=steps,
+        result = run_compare(split_list(envs), split_list(algos), seed_list, out, steps=steps,
                              sets=set_ or [], algo_sets=set_algo or [], config_file=config,
                              backend=backend, workers=workers, address=address,
                              storage=storage, max_retries=max_retries)
@@ -353,7 +359,8 @@ def reproduce(
     address: Annotated[str | None, typer.Option(help="Ray cluster address")] = None,
     workers: Annotated[int | None, typer.Option(help="parallel runs (default: the number of "
                                                 "cores)")] = None,
-    seeds: Annotated[int | None, typer.Option(help="override the preset's seeds")] = None,
+    seeds: Annotated[str | None, typer.Option(metavar="SEEDS", help=_SEEDS_HELP + "; "
+                                              "overrides the preset's")] = None,
     steps: Annotated[int | None, typer.Option(help="override the preset's env steps")] = None,
     config: Annotated[Path | None, typer.Option(help="YAML file of config keys for every run "
                                                 "(e.g. examples/configs/paper.yaml)")] = None,
@@ -380,9 +387,12 @@ def reproduce(
         return
     if config is not None and not config.is_file():
         _fail(f"config file {str(config)!r} does not exist")
+    from gsrl.experiments.specs import parse_seeds
+
     try:
+        seed_list = None if seeds is None else parse_seeds(seeds)
         result = run_reproduce(name, full=full, out=out, backend=backend, workers=workers,
-                               address=address, seeds=seeds, steps=steps, storage=storage,
+                               address=address, seeds=seed_list, steps=steps, storage=storage,
                                max_retries=max_retries, config_file=config, sets=set_ or [])
     except ConfigError as exc:
         _fail(str(exc))

@@ -42,7 +42,7 @@ def algo_unavailable(method: str, env: str) -> str | None:
 
 def reproduce(name: str, full: bool = False, out: str | Path | None = None,
               backend: str = "local", workers: int | None = None, address: str | None = None,
-              seeds: int | None = None, steps: int | None = None,
+              seeds: int | Sequence[int] | None = None, steps: int | None = None,
               console: Console | None = None, storage: str | None = None,
               max_retries: int = DEFAULT_MAX_RETRIES, config_file: str | Path | None = None,
               sets: Sequence[str] = ()) -> SweepResult:
@@ -54,7 +54,8 @@ def reproduce(name: str, full: bool = False, out: str | Path | None = None,
     :param backend: ``local`` or ``ray``
     :param workers: parallel runs
     :param address: Ray cluster address
-    :param seeds: override the preset's number of seeds
+    :param seeds: override the preset's seeds: a number N (seeds ``0 .. N-1``) or explicit
+        seeds
     :param steps: override the preset's env steps per run
     :param console: where to print
     :param storage: Ray backend: where runs checkpoint (:func:`gsrl.experiments.sweep.compare`)
@@ -81,7 +82,8 @@ def reproduce(name: str, full: bool = False, out: str | Path | None = None,
                           " is available")
     algo_sets = [s for s in preset.algo_sets if s.partition(":")[0] in labels]
     all_sets = [*preset.sets, *(preset.full_sets if full else ()), *sets]
-    n_seeds = seeds if seeds is not None else (preset.full_seeds if full else preset.seeds)
+    chosen = seeds if seeds is not None else (preset.full_seeds if full else preset.seeds)
+    n_seeds = chosen if isinstance(chosen, int) else len(chosen)
     n_steps = steps if steps is not None else (preset.full_steps if full else preset.steps)
     target = Path(out) if out is not None else (
         DEFAULT_ROOT / (f"{preset.out_name}-full" if full else preset.out_name))
@@ -94,7 +96,7 @@ def reproduce(name: str, full: bool = False, out: str | Path | None = None,
     con.print(f"  budget: {budget}", markup=False)
     for note in preset.notes:
         con.print(f"  note: {note}", markup=False)
-    result = compare(preset.envs, labels, n_seeds, target, steps=n_steps, sets=all_sets,
+    result = compare(preset.envs, labels, chosen, target, steps=n_steps, sets=all_sets,
                      algo_sets=algo_sets, config_file=config_file, backend=backend,
                      workers=workers, address=address,
                      title=f"gsrl reproduce {name}: {preset.what}", console=con,

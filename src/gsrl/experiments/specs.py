@@ -20,10 +20,11 @@ one torch thread per worker), the global ``--set`` items, ``--set-algo NAME:...`
 from __future__ import annotations
 
 import re
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from gsrl.config import VARIANTS, ConfigError
+from gsrl.config import ALGOS, MAX_SEED, VARIANTS, ConfigError
 
 _LABEL = re.compile(r"^(?P<name>[A-Za-z0-9_-]+)(?:\[(?P<tag>[A-Za-z0-9_.=+-]+)\])?$")
 
@@ -50,6 +51,57 @@ def split_list(text: str) -> list[str]:
             current += ch
     items.append(current)
     return [item.strip() for item in items if item.strip()]
+
+
+def parse_seeds(text: str) -> list[int]:
+    """The seeds of ``--seeds``: a count N (seeds ``0 .. N-1``), a comma-separated list, or an
+    inclusive range ``A-B``; list items may be ranges. One seed S alone is ``S-S`` (or ``S,``).
+
+    >>> parse_seeds("3"), parse_seeds("10,11,12"), parse_seeds("0-4"), parse_seeds("0-1,7")
+    ([0, 1, 2], [10, 11, 12], [0, 1, 2, 3, 4], [0, 1, 7])
+    >>> parse_seeds("7,")
+    [7]
+
+    :raises ConfigError: anything else (one line naming the value), a count below 1, a
+        reversed range, a seed given twice or above :data:`gsrl.config.MAX_SEED`
+    """
+    usage = (f"--seeds {text!r}: expected a count (5), a list (10,11,12) or a range (0-4) of "
+             "seeds")
+    items = [item.strip() for item in text.split(",") if item.strip()]
+    if "," not in text and text.strip().isdigit():   # a count
+        if int(text) < 1:
+            raise ConfigError(f"--seeds {text!r}: need at least 1 seed")
+        items = [f"0-{int(text) - 1}"]
+    if not items:
+        raise ConfigError(usage)
+    seeds: list[int] = []
+    for item in items:
+        low, dash, high = (part.strip() for part in item.partition("-"))
+        if not low.isdigit() or (dash and not high.isdigit()):
+            raise ConfigError(usage)
+        first, last = int(low), int(high) if dash else int(low)
+        if last < first:
+            raise ConfigError(f"--seeds {text!r}: the range {item!r} runs backwards")
+        if last > MAX_SEED:
+            raise ConfigError(f"--seeds {text!r}: seeds go up to {MAX_SEED}")
+        seeds.extend(range(first, last + 1))
+    twice = [seed for seed, n in Counter(seeds).items() if n > 1]
+    if twice:
+        raise ConfigError(f"--seeds {text!r}: seed {twice[0]} given twice")
+    return seeds
+
+
+def check_methods(labels: Sequence[str]) -> None:
+    """Refuse algorithm labels whose method gsrl does not have, before a sweep writes anything.
+
+    :raises ConfigError: a label that is not ``NAME`` or ``NAME[TAG]``, or whose ``NAME`` is not
+        one of :data:`gsrl.config.ALGOS` (the first such label, with the choices)
+    """
+    for label in labels:
+        method = base_algo(label)
+        if method not in ALGOS:
+            raise ConfigError(f"--algos {label!r}: unknown algorithm {method!r}; choose one "
+                              f"of: {', '.join(ALGOS)} (a label is NAME or NAME[TAG])")
 
 
 def base_algo(label: str) -> str:
@@ -144,16 +196,16 @@ def plan_runs(envs: Sequence[str], algos: Sequence[str], seeds: Sequence[int],
     :param sets: global ``key=value`` overrides
     :param algo_sets: per-method or per-label overrides (:func:`parse_algo_sets`)
     :param config_file: optional YAML file
-    :raises ConfigError: a bad label or a duplicate env/label
+    :raises ConfigError: a bad label, an unknown method (:func:`check_methods`), or a
+        duplicate env, label or seed
     """
-    for what, values in (("--envs", envs), ("--algos", algos)):
+    for what, values in (("--envs", envs), ("--algos", algos), ("--seeds", seeds)):
         if not values:
             raise ConfigError(f"{what}: give at least one")
-        dup = sorted({v for v in values if list(values).count(v) > 1})
+        dup = sorted({str(v) for v, n in Counter(values).items() if n > 1})
         if dup:
             raise ConfigError(f"{what}: {', '.join(dup)} given twice")
-    if not seeds:
-        raise ConfigError("--seeds: need at least one seed")
+    check_methods(algos)
     per_algo = algo_sets or {}
     specs = []
     for env in envs:

@@ -29,10 +29,11 @@ continues from it (also after its task used up its retries); a failed one, or on
 usable checkpoint, is deleted there and started afresh. A finished run there whose
 configuration differs stops the sweep, as above.
 
-**Failures.** A run whose configuration does not validate (an unknown algorithm, a bad
-``--set`` value, an unknown env) is recorded as failed with its one-line error without being
-started; a run that raises while training is recorded the same way by its worker. Neither
-stops the other runs.
+**Failures.** Bad sweep arguments (an unknown algorithm or a malformed label, bad seeds, a
+malformed ``--set``, a missing config file) stop the sweep before anything is written. A run
+whose configuration does not validate (a bad ``--set`` value, an unknown env) is recorded as
+failed with its one-line error without being started; a run that raises while training is
+recorded the same way by its worker. Neither stops the other runs.
 """
 
 from __future__ import annotations
@@ -276,6 +277,7 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
     :param envs: environment ids
     :param algos: algorithm labels (``gsrl``, ``her``, ``gsrl[NEIGH3]``, ...)
     :param seeds: a number N (seeds ``0 .. N-1``) or explicit seeds
+        (:func:`~gsrl.experiments.specs.parse_seeds` reads ``--seeds``)
     :param out: the sweep directory
     :param steps: env steps per run (``None``: the config's default)
     :param sets: ``key=value`` overrides for every run
@@ -291,7 +293,8 @@ def compare(envs: Sequence[str], algos: Sequence[str], seeds: int | Sequence[int
         checkpoint and resume from (:mod:`gsrl.experiments.storage`); ``None``: results come
         back through Ray's object store
     :param max_retries: ``ray`` backend: retries of a task whose worker or node died
-    :raises ConfigError: bad sweep arguments (nothing is run or deleted)
+    :raises ConfigError: bad sweep arguments, e.g. an unknown algorithm (nothing is run,
+        written or deleted)
     """
     con = console or Console(highlight=False, soft_wrap=True)
     if backend not in BACKENDS:
