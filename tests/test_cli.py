@@ -10,6 +10,8 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
+import yaml
 
 from cli_helpers import gsrl_here
 
@@ -27,8 +29,9 @@ def tiny_train(tmp_path_factory) -> tuple[Path, str]:
     """A tiny run: its directory and what `gsrl train` printed."""
     run_dir = tmp_path_factory.mktemp("runs") / "tiny"
     p = run("train", "--env", "PointMaze-U", "--algo", "her", "--steps", "1200", "--seed", "1",
-            "--run-dir", str(run_dir), "--no-progress", "--set", "eval_freq=600",
-            "--set", "eval_episodes=2", "--set", "gradient_steps=5", "--set", "batch_size=32",
+            "--run-dir", str(run_dir), "--no-progress", "--device", "auto",
+            "--set", "eval_freq=600", "--set", "eval_episodes=2", "--set", "gradient_steps=5",
+            "--set", "batch_size=32",
             "--set", "learning_starts=400", "--set", "map_episodes=1", "--set", "buffer_size=20000",
             cwd=run_dir.parent)  # outside the venv: the closing lines give absolute commands
     assert p.returncode == 0, p.stderr
@@ -51,11 +54,13 @@ def test_train_writes_a_complete_run_directory(tiny_run: Path) -> None:
     assert 0.0 <= summary["final_success"] <= 1.0
     header = (tiny_run / "progress.csv").read_text().splitlines()[0].split(",")
     assert {"eval/success_rate", "time/total_timesteps", "train/critic_loss"} <= set(header)
+    config = yaml.safe_load((tiny_run / "config.yaml").read_text())
+    assert config["device"] == ("cuda" if torch.cuda.is_available() else "cpu")  # auto, resolved
 
 
 def test_train_ends_with_where_its_pictures_and_logs_are(tiny_train: tuple[Path, str]
                                                          ) -> None:
-    """Issue 15: the closing lines name the learning curve, the maps and TensorBoard."""
+    """The closing lines name the learning curve, the maps and TensorBoard."""
     run_dir, stdout = tiny_train
     lines = stdout.splitlines()
     assert lines[0].startswith("gsrl: training her on PointMaze-U for 1200 steps")
@@ -89,8 +94,8 @@ def test_existing_run_directory_is_refused(tiny_run: Path) -> None:
 
 def test_a_bad_run_directory_is_one_error_line_without_a_started_line(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """Issue 15: `--run-dir FILE` printed "gsrl: training ... -> FILE", then the error; and
-    `--resume` of a directory without a checkpoint printed "gsrl: resuming ...", then its."""
+    """`--run-dir FILE` and `--resume` of a directory without a checkpoint print the error
+    alone, no "gsrl: training ..." or "gsrl: resuming ..." line before it."""
     afile = tmp_path / "a-file"
     afile.write_text("not a run\n")
     no_ckpt = tmp_path / "no-checkpoint"

@@ -50,9 +50,13 @@ def train(
     checkpoint_every: Annotated[int | None, typer.Option(
         help="env steps between checkpoints (default: the config's checkpoint_every; "
              "0: only on Ctrl-C/SIGTERM)")] = None,
+    device: Annotated[str | None, typer.Option(
+        help="torch device: auto (cuda when torch finds one, else cpu), cpu, cuda or cuda:N "
+             "(default: the config's device, cpu); cuda without CUDA is an error")] = None,
     resume: Annotated[Path | None, typer.Option(
         help="continue the run in this directory from its newest checkpoint (its own "
-             "config.yaml; only --steps, --checkpoint-every and --progress may change)")] = None,
+             "config.yaml; only --steps, --checkpoint-every, --progress and --device may "
+             "change)")] = None,
 ) -> None:
     """Train one run and write its run directory (config, logs, checkpoints, summary, plot).
 
@@ -74,14 +78,14 @@ def train(
             if not saved.is_file():
                 raise ConfigError(f"{str(resume)!r} is not a run directory (no config.yaml)")
             cfg = build_config(saved, [], steps=steps, progress_bar=progress,
-                               checkpoint_every=checkpoint_every)
+                               checkpoint_every=checkpoint_every, device=device)
             target = resume
             started = (f"gsrl: resuming {cfg.algo} on {cfg.env} (seed {cfg.seed}) up to "
                        f"{cfg.steps} steps -> {target}")
         else:
             cfg = build_config(config, set_ or [], env=env, algo=algo, steps=steps, seed=seed,
                                progress_bar=progress, checkpoint_every=checkpoint_every,
-                               maze=None if maze is None else str(maze))
+                               maze=None if maze is None else str(maze), device=device)
             check_env_id(cfg.env)
             target = run_dir if run_dir is not None else default_run_dir(cfg, out)
             started = (f"gsrl: training {cfg.algo} on {cfg.env} for {cfg.steps} steps "

@@ -25,7 +25,7 @@ import json
 import shutil
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +41,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from gsrl.agent import Agent, make_agent
 from gsrl.config import ConfigError, TrainConfig
+from gsrl.device import resolve_device
 from gsrl.envs.presets import make_env
 from gsrl.plotting import plot_learning_curve
 from gsrl.resolve import resolve_config
@@ -168,12 +169,14 @@ def train(config: TrainConfig, run_dir: str | Path, overwrite: bool = False,
         resume) and the agent are known to be good, just before anything is written: a
         "started" line printed there is never followed by a bad-input error
     :param on_checkpoint: called with each checkpoint directory right after it is written
-    :raises ConfigError: bad config, or nothing to resume
+    :raises ConfigError: bad config, a device this machine lacks (:func:`resolve_device`; the
+        run records the device it trains on, ``auto`` resolved), or nothing to resume
     :raises RunStopped: SIGINT/SIGTERM arrived (a checkpoint was written first), or a NaN/inf
         in an observation, reward, loss or parameter (named, with its step)
     """
     config = resolve_config(config)
     check_env_id(config.env)
+    config = replace(config, device=resolve_device(config.device))
     ckpt = None
     if resume:
         path = Path(run_dir)
