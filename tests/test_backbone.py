@@ -1,4 +1,4 @@
-"""The HER benchmark's backbone parts (issue 12): the input normaliser, TD-target clipping,
+"""The HER benchmark's backbone parts: the input normaliser, TD-target clipping,
 the action L2 penalty, the fast update, and the value queries that see what the critic sees
 in a gradient step."""
 

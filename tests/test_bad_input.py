@@ -1,4 +1,4 @@
-"""Bad input gets one clear error (issue 7 "Bad input").
+"""Bad input gets one clear error.
 
 Hypothesis generates bad keys, bad values for every config key (through ``--set`` strings,
 YAML files, explicit fields and configs built in Python) and bad YAML documents; every one
@@ -6,8 +6,8 @@ must raise :class:`ConfigError` whose message is one line naming the key and wha
 never another exception. A few subprocess runs of ``gsrl train`` check the command's side:
 exit code 2, one ``gsrl: error:`` line on stderr, no traceback, an existing run untouched.
 
-The allowed ranges below are this test's own statement of the spec (field docs + issue 7), not
-read from the implementation, so a check that goes missing or gets too strict fails here.
+The allowed ranges below are this test's own statement of the spec (the field docs), not read
+from the implementation, so a check that goes missing or gets too strict fails here.
 """
 
 from __future__ import annotations
@@ -623,7 +623,7 @@ def _check_refused(p: subprocess.CompletedProcess[str], run: Path,
     assert "Traceback" not in p.stderr
     lines = p.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("gsrl: error: "), p.stderr
-    assert p.stdout == "", f"announced a run, then refused it: {p.stdout}"  # issue 15
+    assert p.stdout == "", f"announced a run, then refused it: {p.stdout}"
     assert snapshot(run) == before, "the existing run directory was changed"
 
 

@@ -1,4 +1,4 @@
-"""A user's own maze (issue 14, part 1): the text format and ``maze_map``, the one-line errors
+"""A user's own maze: the text format and ``maze_map``, the one-line errors
 of bad layouts (through the CLI: exit 2, nothing written), shortest paths by hand, episode
 lengths from the layout, and tiny end-to-end runs of a custom PointMaze and GridMaze through
 ``gsrl train``, ``gsrl compare`` and ``gym.make``.

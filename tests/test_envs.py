@@ -222,7 +222,7 @@ def generated_starts(draw: st.DrawFn) -> tuple[PointMazeEnv, tuple[float, float]
 def test_walls_of_a_generated_custom_maze_are_never_crossed(
     start: tuple[PointMazeEnv, tuple[float, float]], plan: list[tuple[str, float, float]]
 ) -> None:
-    """The same property on random user mazes (issue 14): walls anywhere, any cell size."""
+    """The same property on random user mazes: walls anywhere, any cell size."""
     env, point = start
     assert_walls_hold(env, point, plan)
 

@@ -69,7 +69,7 @@ def test_tiny_sweep_on_a_local_ray(tmp_path: Path) -> None:
 
 
 def test_compare_without_any_evaluation_finishes_and_says_na(tmp_path: Path) -> None:
-    """Issue 15: 300 steps with eval_freq 5000 used to end in a TypeError, exit 1. (One run:
+    """300 steps with eval_freq 5000 (no evaluation at all) finish with n/a, exit 0. (One run:
     the summary and plots of several such runs, mixed with evaluated ones, are tested on
     synthetic runs in test_experiments_summary.py and test_plotting_sweep.py.)"""
     out = tmp_path / "sweep"

@@ -182,7 +182,7 @@ def test_written_summary_files(tmp_path: Path) -> None:
 
 
 def test_runs_without_evaluation_are_na_not_never(tmp_path: Path) -> None:
-    """Issue 15: a run whose budget was below eval_freq has no success metric at all; the
+    """A run whose budget was below eval_freq has no success metric at all; the
     tables say n/a (and leave it out of the counts), never "never" or 0."""
     sweep = tmp_path / "sweep"
     fake_run(sweep, "PointMaze-U", "her", 0, [])         # no evaluation logged

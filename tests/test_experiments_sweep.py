@@ -372,6 +372,8 @@ def test_reproduce_lists_its_presets_through_the_entry_point() -> None:
     for name in ("fig6a", "fig6b", "fig6c", "fig6d", "fig6e", "fig6f", "fig6g", "table1",
                  "fig6h", "related", "f5"):
         assert name in p.stdout
+    # each preset says what it measures, not when or in which ticket it was made
+    assert not re.search(r"issue ?\d|session ?\d|before 20\d\d", p.stdout, re.IGNORECASE)
 
 
 ROBOT_PRESETS = {"fig6b", "fig6c", "fig6d", "fig6f"}
@@ -422,7 +424,7 @@ _MECHANISM_KEYS = {"waypoints": {"waypoint_hops", "eval_waypoints"}, "target": {
       "gsrl[route-hops]": {"reach"}})])
 def test_the_ablation_presets_remove_one_mechanism_per_label(
         name: str, base: str, variant: str, extra: dict[str, set[str]]) -> None:
-    """Issue 11: each row's run differs from the base run's in that row's keys only."""
+    """Each row's run differs from the base run's in that row's keys only."""
     configs = _preset_gsrl_configs(name)
     reference = configs.pop(base)
     assert reference["waypoint_hops"] == 8

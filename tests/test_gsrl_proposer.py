@@ -128,7 +128,7 @@ def test_feed_holds_every_transition_of_the_episode_when_the_next_goal_is_chosen
 def _dead_end_proposer(certainty: str, novelty: float, last: str,
                        reach: AdaptiveCutoff | None = None) -> GSRLProposer:
     """Cells (0..5, 0) walked once, then an episode spent at the dead end (2.5, 0.5), the cell
-    the fake critic values most (the trap of issue 11: high value, never leaves Def. 1's
+    the fake critic values most (the dead-end trap: high value, never leaves Def. 1's
     boundary, and it is ``s_last``)."""
     feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
                      TransitionGraph("continuous", max_degree=9,

@@ -46,7 +46,7 @@ def test_gsrl_learns_pointmaze_u_far(tmp_path: Path) -> None:
 
 
 def test_gsrl_finds_and_learns_the_far_goal_of_pointmaze_s_far(tmp_path: Path) -> None:
-    # the hard-exploration maze of issue 11: HER never reaches 0.9 in 50k on seeds 0 and 1;
+    # a hard-exploration maze: HER never reaches 0.9 in 50k on seeds 0 and 1;
     # the default GSRL (the deep route) reaches 1.0 at 5k with seed 0 (eval every 5k,
     # threads=1: the first 10k steps of the docs/results/deep_route_pointmazes_5seeds run; the
     # route before it at 15k); the paper's GSRL (gsrl.variant=paper) stays at 0.0, its graph

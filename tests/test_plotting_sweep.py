@@ -105,7 +105,7 @@ def test_plotting_imports_no_agent_code(sweep: Path) -> None:
 
 def test_runs_without_evaluation_are_named_not_drawn(tmp_path: Path,
                                                      monkeypatch: pytest.MonkeyPatch) -> None:
-    """Issue 15: a finished run that logged no evaluation is left out of the curves and named
+    """A finished run that logged no evaluation is left out of the curves and named
     on the panel; a sweep of only such runs still gets its pictures."""
     root = tmp_path / "sweep"
     fake_run(root, "PointMaze-U", "her", 0, [])

@@ -21,7 +21,7 @@ EXPECTED_IDS = {
 }
 # the MuJoCo tasks (tests/test_robotics_envs.py), registered only with the mujoco extra
 ROBOTICS_GYM_IDS = {p.gym_id for p in ROBOTICS_PRESETS.values()} if robotics_available() else set()
-# the families, for gym.make("PointMaze", maze_map=...) (your own maze, issue 14)
+# the families, for gym.make("PointMaze", maze_map=...) (your own maze)
 FAMILY_IDS = {"PointMaze", "GridMaze"}
 
 

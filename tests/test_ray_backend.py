@@ -1,4 +1,4 @@
-"""Ray sweeps with ``--storage`` (issue 14): the storage sync on a local path and a ``file://``
+"""Ray sweeps with ``--storage``: the storage sync on a local path and a ``file://``
 URI, bad ``--storage`` values, and on a local Ray instance a task whose worker is killed with
 SIGKILL mid-run, retried by Ray (or re-run by the same command) and resumed from its newest
 checkpoint in storage, giving the uninterrupted run's ``progress.csv``."""

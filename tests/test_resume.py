@@ -1,4 +1,4 @@
-"""Determinism and resume (issue 7): same seed -> same run; a resumed run matches the
+"""Determinism and resume: same seed -> same run; a resumed run matches the
 uninterrupted one; SIGTERM / kill -9 lose at most the work since the last checkpoint."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""What makes the dead-end trap visible (issue 11, item 1): per-episode discovery, when the
+"""What makes the dead-end trap visible: per-episode discovery, when the
 behaviour goal was reached, where the goal lay on the map, and the last goals on the map."""
 
 from __future__ import annotations

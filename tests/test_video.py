@@ -1,4 +1,4 @@
-"""Videos of the agent (issue 14 part 2): ``gsrl eval RUN_DIR --video out.mp4|.gif``.
+"""Videos of the agent: ``gsrl eval RUN_DIR --video out.mp4|.gif``.
 
 Tiny runs are trained through the Python API; the videos are made through the command and
 decoded back (mp4 with imageio, gif with Pillow) to check the frame rule: an episode of ``T``

@@ -1,4 +1,4 @@
-"""Pickle-free snapshots of gsrl's own objects, for checkpoints (issue 7).
+"""Pickle-free snapshots of gsrl's own objects, for checkpoints.
 
 :func:`capture` turns an object graph into three parts that load without executing code:
 

@@ -1,4 +1,4 @@
-"""Videos of a saved run's evaluation episodes: ``gsrl eval RUN_DIR --video out.mp4`` (issue 14).
+"""Videos of a saved run's evaluation episodes: ``gsrl eval RUN_DIR --video out.mp4``.
 
 The run's final model (``model.zip``) plays its evaluation episodes exactly as ``gsrl eval``
 plays them (:func:`gsrl.evaluate.load_run`: same env, seed, normaliser, MAP planner), with the

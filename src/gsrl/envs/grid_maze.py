@@ -31,7 +31,8 @@ class GridMazeEnv(MazeEnvBase):
 
     The discrete-action maze of the paper (used with a DQN backbone), built from the same
     layouts as :class:`gsrl.envs.point_maze.PointMazeEnv`, rasterised at one grid cell per world
-    unit. Certainty of a cell is exact here (distinct actions taken, DESIGN.md §2).
+    unit. Certainty of a cell is exact here (distinct actions taken; docs/design.md, "How we read
+    the paper").
 
     ## Description
 

@@ -1,4 +1,5 @@
-"""A numpy point in a 2D maze, following the GoalEnv dict convention (DESIGN.md §4)."""
+"""A numpy point in a 2D maze, following the GoalEnv dict convention (docs/design.md, "The
+packages")."""
 
 from __future__ import annotations
 

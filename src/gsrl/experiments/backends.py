@@ -1,4 +1,5 @@
-"""Where a sweep's runs execute: a local process pool, or Ray tasks (DESIGN.md §5).
+"""Where a sweep's runs execute: a local process pool, or Ray tasks (docs/design.md, "The
+packages"; docs/experiments.md).
 
 - :func:`run_local`: :class:`concurrent.futures.ProcessPoolExecutor` with the ``spawn`` start
   method (fresh interpreters: no forked torch state), ``workers`` processes, each pinned to one

@@ -12,9 +12,11 @@ the MuJoCo tasks, which need the ``mujoco`` extra).
 
 Variants are algorithm labels with per-label overrides (``gsrl[NEIGH3]`` with
 ``gsrl.variant=NEIGH3``), the same general mechanism as ``gsrl compare --set-algo``.
-``gsrl`` is today's GSRL (with the beyond-the-paper keys of issue 11) and ``gsrl[paper]`` the
-paper's algorithm; the figure presets comparing methods run both. The ablation presets
-(fig6g, fig6h, related) vary one part of today's GSRL.
+``gsrl`` is the default GSRL (the paper's algorithm plus the mechanisms beyond the paper that
+``gsrl config`` lists) and ``gsrl[paper]`` the paper's algorithm; the figure presets comparing
+methods run both. The paper's ablation presets (fig6g, fig6h, related) vary one part of the
+default GSRL; ``ablation`` and ``ablation-route`` remove one mechanism beyond the paper at a
+time.
 """
 
 from __future__ import annotations
@@ -109,9 +111,10 @@ def _variants(names: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]
     return labels, tuple(f"gsrl[{n}]:gsrl.variant={n}" for n in names)
 
 
-# issue 11's ablations: one mechanism beyond the paper removed (or, "+", added) at a time,
-# from the default (the deep route) and from the route before it (test-time planning needs no
-# runs of its own: every planning run also logs its policy alone)
+# the ablations of the mechanisms beyond the paper: one removed (or, "+", added) at a time, from
+# the default (the deep route) and from gsrl[route] (the route with the hop curriculum instead
+# of the depth score); test-time planning needs no runs of its own: every planning run also
+# logs its policy alone
 _MECHANISMS: dict[str, tuple[str, ...]] = {
     "waypoints": ("gsrl.waypoint_hops=0", "gsrl.eval_waypoints=false"),
     "target": ("gsrl.target_share=0",),
@@ -190,10 +193,11 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         steps=30_000, seeds=5,
         budget="2 variants x 5 seeds x 30k steps = 300k env steps: 12-18 min"),
     ReproducePreset(
-        name="hard", what="Hard exploration (issue 11): far-goal S and M mazes, where HER "
-                          "alone does not find the target; GSRL (the deep route along the "
-                          "graph), its two earlier forms, the paper's GSRL, HER and the "
-                          "baselines",
+        name="hard", what="Hard exploration: far-goal S and M mazes, where HER alone does "
+                          "not find the target; GSRL (the deep route along the graph), "
+                          "gsrl[route] (the hop curriculum instead of the depth score), "
+                          "gsrl[frontier] (no waypoints, no target episodes), the paper's GSRL, "
+                          "HER and the baselines",
         envs=("PointMaze-S-Far", "PointMaze-M-Far"),
         algos=("gsrl", "gsrl[route]", "gsrl[frontier]", "gsrl[paper]", "her", "mega", "map",
                "cher"),
@@ -204,21 +208,21 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
                "this sweep (gsrl with 5 seeds: docs/results/deep_route_pointmazes_5seeds; "
                "gsrl[route] and her: hard_mazes_route_vs_her_5seeds)",)),
     ReproducePreset(
-        name="ablation", what="Issue 11's ablation on PointMaze-M-Far: the default gsrl (the "
-                              "deep route) and, one at a time, each of its mechanisms beyond "
-                              "the paper removed",
+        name="ablation", what="What each mechanism beyond the paper adds to the default gsrl "
+                              "(the deep route) on PointMaze-M-Far: gsrl, and gsrl with one "
+                              "of them removed at a time",
         envs=("PointMaze-M-Far",), algos=_ABLATION_LABELS, algo_sets=_ABLATION_SETS,
         sets=("eval_freq=5000",), steps=50_000, seeds=3, full_steps=100_000, full_seeds=5,
-        budget="9 variants x 3 seeds x 50k steps = 1.35M env steps: about 1.3 h (the 27 "
-               "runs took 4-6 min each, two at a time, in session 12; 9-12 min on earlier "
-               "machines)",
+        budget="9 variants x 3 seeds x 50k steps = 1.35M env steps: about 1.3 h (measured: "
+               "4-6 min per run, two at a time; 9-12 min on a slower machine)",
         notes=("gsrl[deep-depth] is gsrl[route-hops] key for key (the deep variant is the "
                "route with reach=none and depth=1): on one machine their runs are the same, "
                "seed for seed; measured: docs/results/ablation_deep_route_mfar",)),
     ReproducePreset(
-        name="ablation-route", what="Issue 11's ablation of gsrl[route] (the default before "
-                                    "the deep route) on PointMaze-M-Far, one mechanism "
-                                    "removed at a time",
+        name="ablation-route", what="What each mechanism of gsrl[route] (the route along the "
+                                    "graph with the hop curriculum, no depth score) adds on "
+                                    "PointMaze-M-Far: gsrl[route], and gsrl[route] with one "
+                                    "of them removed (or waypoints_to_target added) at a time",
         envs=("PointMaze-M-Far",), algos=_ROUTE_ABLATION_LABELS,
         algo_sets=_ROUTE_ABLATION_SETS, sets=("eval_freq=5000",), steps=50_000, seeds=3,
         full_steps=100_000, full_seeds=5,

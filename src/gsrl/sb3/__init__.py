@@ -1,1 +1,1 @@
-"""Glue to Stable-Baselines3 through its extension points (DESIGN.md §3)."""
+"""Glue to Stable-Baselines3 through its extension points (docs/design.md, "The packages")."""

@@ -1,4 +1,4 @@
-"""SB3's HER replay buffer without its per-batch scan of the whole buffer (issue 12).
+"""SB3's HER replay buffer without its per-batch scan of the whole buffer.
 
 ``HerReplayBuffer.sample`` finds the valid transitions (stored in a finished episode that has
 not been overwritten) with ``np.flatnonzero(ep_length > 0)`` over all ``buffer_size`` slots, for

@@ -1,4 +1,4 @@
-"""DDPG/TD3 gradient steps as the HER benchmark takes them, and fast (issue 12).
+"""DDPG/TD3 gradient steps as the HER benchmark takes them, and fast.
 
 :class:`HERUpdateMixin` replaces SB3's ``TD3.train`` (DDPG is TD3 with one critic, no target
 noise and no policy delay) with the same algorithm plus the two parts of OpenAI's HER

@@ -1,4 +1,4 @@
-"""The HER benchmark's input normaliser as an SB3 ``VecNormalize`` (issue 12).
+"""The HER benchmark's input normaliser as an SB3 ``VecNormalize``.
 
 OpenAI's HER (Andrychowicz et al. 2017; the settings the paper's App. F.3 builds on) feeds its
 networks ``clip((x - mean) / std, -5, 5)`` with running statistics of the observations and of
