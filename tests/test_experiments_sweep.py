@@ -151,13 +151,16 @@ def test_seeds_are_a_count_a_list_or_a_range() -> None:
     assert parse_seeds("10,11,12") == [10, 11, 12] and parse_seeds("7,") == [7]
     assert parse_seeds("0-4") == [0, 1, 2, 3, 4] and parse_seeds("5-5") == [5]
     assert parse_seeds("0-1, 7, 9-10") == [0, 1, 7, 9, 10]
+    assert parse_seeds("4294967295-4294967295") == [4294967295]
     for bad, message in (("", "expected a count (5), a list (10,11,12) or a range (0-4)"),
                          ("x", "expected a count"), ("-3", "expected a count"),
                          ("1.5", "expected a count"), ("0-", "expected a count"),
                          (",", "expected a count"), ("0", "need at least 1 seed"),
                          ("3-1", "the range '3-1' runs backwards"),
                          ("1,2,1", "seed 1 given twice"), ("0-2,2", "seed 2 given twice"),
-                         ("0-4294967296", "seeds go up to 4294967295")):
+                         ("0-4294967296", "seeds go up to 4294967295"),
+                         ("²", "expected a count"), ("0-10000", "more than 10000 seeds"),
+                         ("10001", "more than 10000 seeds")):
         with pytest.raises(ConfigError, match=re.escape(f"--seeds {bad!r}: {message}")):
             parse_seeds(bad)
     with pytest.raises(ConfigError, match="--seeds: 3 given twice"):

@@ -28,6 +28,10 @@ from gsrl.config import ALGOS, MAX_SEED, VARIANTS, ConfigError
 
 _LABEL = re.compile(r"^(?P<name>[A-Za-z0-9_-]+)(?:\[(?P<tag>[A-Za-z0-9_.=+-]+)\])?$")
 
+MAX_SWEEP_SEEDS = 10_000
+"""Most seeds one ``--seeds`` may give (far more runs than a sweep finishes; a larger count or
+range is a typo, not a plan, and its list of runs would fill the memory)."""
+
 SWEEP_DEFAULT_SETS = ("threads=1",)
 """Applied before the user's overrides: one torch thread per run (runs share the cores)."""
 
@@ -63,12 +67,14 @@ def parse_seeds(text: str) -> list[int]:
     [7]
 
     :raises ConfigError: anything else (one line naming the value), a count below 1, a
-        reversed range, a seed given twice or above :data:`gsrl.config.MAX_SEED`
+        reversed range, a seed given twice or above :data:`gsrl.config.MAX_SEED`, more than
+        :data:`MAX_SWEEP_SEEDS` seeds
     """
+    number = re.compile(r"[0-9]+")
     usage = (f"--seeds {text!r}: expected a count (5), a list (10,11,12) or a range (0-4) of "
              "seeds")
     items = [item.strip() for item in text.split(",") if item.strip()]
-    if "," not in text and text.strip().isdigit():   # a count
+    if "," not in text and number.fullmatch(text.strip()):   # a count
         if int(text) < 1:
             raise ConfigError(f"--seeds {text!r}: need at least 1 seed")
         items = [f"0-{int(text) - 1}"]
@@ -77,13 +83,15 @@ def parse_seeds(text: str) -> list[int]:
     seeds: list[int] = []
     for item in items:
         low, dash, high = (part.strip() for part in item.partition("-"))
-        if not low.isdigit() or (dash and not high.isdigit()):
+        if not number.fullmatch(low) or (dash and not number.fullmatch(high)):
             raise ConfigError(usage)
         first, last = int(low), int(high) if dash else int(low)
         if last < first:
             raise ConfigError(f"--seeds {text!r}: the range {item!r} runs backwards")
         if last > MAX_SEED:
             raise ConfigError(f"--seeds {text!r}: seeds go up to {MAX_SEED}")
+        if len(seeds) + last - first + 1 > MAX_SWEEP_SEEDS:
+            raise ConfigError(f"--seeds {text!r}: more than {MAX_SWEEP_SEEDS} seeds")
         seeds.extend(range(first, last + 1))
     twice = [seed for seed, n in Counter(seeds).items() if n > 1]
     if twice:
