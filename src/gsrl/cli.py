@@ -1,10 +1,11 @@
 """The ``gsrl`` command: ``train``, ``eval``, ``envs``, ``config``, and for sweeps ``compare``,
 ``reproduce``, ``plot``, ``map``.
 
-Bad input (unknown key, bad value, unknown env, malformed file) prints one line
-``gsrl: error: ...`` to stderr and exits with code 2, without touching existing runs. In a
-sweep, a run whose configuration fails (e.g. an unknown algorithm) is recorded as failed and the
-others go on; ``compare`` then exits with code 1.
+Bad input (unknown key, bad value, unknown env or algorithm, malformed file, bad seeds, a
+CUDA device on a machine without one) prints one line ``gsrl: error: ...`` to stderr and exits
+with code 2, without touching existing runs. In a sweep, a run whose configuration fails (e.g.
+a bad ``--set-algo`` value) is recorded as failed and the others go on; ``compare`` then exits
+with code 1.
 """
 
 from __future__ import annotations
@@ -50,9 +51,13 @@ def train(
     checkpoint_every: Annotated[int | None, typer.Option(
         help="env steps between checkpoints (default: the config's checkpoint_every; "
              "0: only on Ctrl-C/SIGTERM)")] = None,
+    device: Annotated[str | None, typer.Option(
+        help="torch device: auto (cuda when torch finds one, else cpu), cpu, cuda or cuda:N "
+             "(default: the config's device, cpu); cuda without CUDA is an error")] = None,
     resume: Annotated[Path | None, typer.Option(
         help="continue the run in this directory from its newest checkpoint (its own "
-             "config.yaml; only --steps, --checkpoint-every and --progress may change)")] = None,
+             "config.yaml; only --steps, --checkpoint-every, --progress and --device may "
+             "change)")] = None,
 ) -> None:
     """Train one run and write its run directory (config, logs, checkpoints, summary, plot).
 
@@ -74,14 +79,14 @@ def train(
             if not saved.is_file():
                 raise ConfigError(f"{str(resume)!r} is not a run directory (no config.yaml)")
             cfg = build_config(saved, [], steps=steps, progress_bar=progress,
-                               checkpoint_every=checkpoint_every)
+                               checkpoint_every=checkpoint_every, device=device)
             target = resume
             started = (f"gsrl: resuming {cfg.algo} on {cfg.env} (seed {cfg.seed}) up to "
                        f"{cfg.steps} steps -> {target}")
         else:
             cfg = build_config(config, set_ or [], env=env, algo=algo, steps=steps, seed=seed,
                                progress_bar=progress, checkpoint_every=checkpoint_every,
-                               maze=None if maze is None else str(maze))
+                               maze=None if maze is None else str(maze), device=device)
             check_env_id(cfg.env)
             target = run_dir if run_dir is not None else default_run_dir(cfg, out)
             started = (f"gsrl: training {cfg.algo} on {cfg.env} for {cfg.steps} steps "
@@ -267,11 +272,38 @@ def _recipe_lines(env_id: str) -> list[str]:
     return lines
 
 
+def config_header() -> list[str]:
+    """The lines ``gsrl config`` prints above its table: what the default GSRL is (the paper's
+    algorithm plus the beyond-the-paper keys of the ``deep`` variant, listed from
+    :data:`gsrl.config.GSRL_DEFAULTS` where they differ from the ``paper`` variant), and where
+    the keys shown as ``(recipe)`` come from."""
+    import textwrap
+
+    from gsrl.config import GSRL_DEFAULTS, VARIANTS
+
+    def shown(value: object) -> str:
+        return str(value).lower() if isinstance(value, bool) else str(value)
+
+    paper = VARIANTS["paper"]
+    beyond = [f"gsrl.{key}={shown(value)}" for key, value in GSRL_DEFAULTS.items()
+              if key in paper and paper[key] != value]
+    text = ("The default GSRL (--algo gsrl) is the paper's algorithm (Sec. 3, UNCERT3 groups) "
+            "plus the mechanisms beyond the paper that gsrl.variant=deep names (the deep route "
+            f"along the graph): {', '.join(beyond)}. gsrl.variant=paper is the paper's "
+            "algorithm alone (these keys at the paper's values). Keys shown as (recipe) come "
+            "from the env's recipe: `gsrl envs ENV` shows them.")
+    return textwrap.wrap(text, width=100, break_on_hyphens=False)
+
+
 @app.command("config")
 def config_keys() -> None:
-    """List every config key with its default and help (for --set and config files)."""
+    """List every config key with its default and help (for --set and config files), under a
+    header saying what the default GSRL is."""
     from gsrl.config import config_help
 
+    for line in config_header():
+        typer.echo(line)
+    typer.echo("")
     rows = config_help()
     width = max(len(k) for k, _, _ in rows)
     for key, default, doc in rows:
@@ -295,6 +327,9 @@ def _exit_for(result: SweepResult) -> None:
         raise typer.Exit(code=1)
 
 
+_SEEDS_HELP = "a count N (seeds 0 .. N-1), a list 10,11,12 or a range 0-4"
+"""The ``--seeds`` of compare and reproduce (:func:`gsrl.experiments.specs.parse_seeds`)."""
+
 # the Ray options of compare and reproduce
 _STORAGE = typer.Option(help="--backend ray: a path or URI every node can reach (a shared "
                         "path, file://, s3://, gs://, ... any pyarrow filesystem); runs "
@@ -309,7 +344,8 @@ def compare(
                                        "NAME[TAG] (a variant; its overrides via --set-algo)")],
     out: Annotated[Path, typer.Option(help="sweep directory (re-run the same command there "
                                       "to resume)")],
-    seeds: Annotated[int, typer.Option(help="seeds 0 .. N-1 per env and algorithm")] = 3,
+    seeds: Annotated[str, typer.Option(metavar="SEEDS", help=_SEEDS_HELP + " per env and "
+                                       "algorithm")] = "3",
     steps: Annotated[int | None, typer.Option(help="env steps per run (default: the "
                                               "config's)")] = None,
     config: Annotated[Path | None, typer.Option(help="YAML file of config keys")] = None,
@@ -330,17 +366,18 @@ def compare(
     max_retries: Annotated[int, _MAX_RETRIES] = 3,
 ) -> None:
     """Run algorithms x seeds x envs (resumable) and write summary.csv, summary.md and plots."""
-    from gsrl.experiments.specs import split_list
+    from gsrl.experiments.specs import parse_seeds, split_list
     from gsrl.experiments.sweep import compare as run_compare
 
     try:
+        seed_list = parse_seeds(seeds)
         if maze is not None:   # a bad maze or env stops the sweep before anything is written
             from gsrl.config import TrainConfig, resolve_maze
 
             for env_id in split_list(envs):
                 resolve_maze(TrainConfig(env=env_id, maze=str(maze))).validate()
             set_ = [*(set_ or []), f"maze={maze}"]
-        result = run_compare(split_list(envs), split_list(algos), seeds, out, steps=steps,
+        result = run_compare(split_list(envs), split_list(algos), seed_list, out, steps=steps,
                              sets=set_ or [], algo_sets=set_algo or [], config_file=config,
                              backend=backend, workers=workers, address=address,
                              storage=storage, max_retries=max_retries)
@@ -362,7 +399,8 @@ def reproduce(
     address: Annotated[str | None, typer.Option(help="Ray cluster address")] = None,
     workers: Annotated[int | None, typer.Option(help="parallel runs (default: the number of "
                                                 "cores)")] = None,
-    seeds: Annotated[int | None, typer.Option(help="override the preset's seeds")] = None,
+    seeds: Annotated[str | None, typer.Option(metavar="SEEDS", help=_SEEDS_HELP + "; "
+                                              "overrides the preset's")] = None,
     steps: Annotated[int | None, typer.Option(help="override the preset's env steps")] = None,
     config: Annotated[Path | None, typer.Option(help="YAML file of config keys for every run "
                                                 "(e.g. examples/configs/paper.yaml)")] = None,
@@ -389,9 +427,12 @@ def reproduce(
         return
     if config is not None and not config.is_file():
         _fail(f"config file {str(config)!r} does not exist")
+    from gsrl.experiments.specs import parse_seeds
+
     try:
+        seed_list = None if seeds is None else parse_seeds(seeds)
         result = run_reproduce(name, full=full, out=out, backend=backend, workers=workers,
-                               address=address, seeds=seeds, steps=steps, storage=storage,
+                               address=address, seeds=seed_list, steps=steps, storage=storage,
                                max_retries=max_retries, config_file=config, sets=set_ or [])
     except ConfigError as exc:
         _fail(str(exc))

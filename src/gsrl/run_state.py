@@ -1,4 +1,4 @@
-"""Checkpoint and resume a whole training run (``--checkpoint-every``, ``--resume``; issue 7).
+"""Checkpoint and resume a whole training run (``--checkpoint-every``, ``--resume``).
 
 What a checkpoint holds (DESIGN.md: "everything a run needs to continue"):
 

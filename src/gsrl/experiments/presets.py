@@ -12,9 +12,11 @@ the MuJoCo tasks, which need the ``mujoco`` extra).
 
 Variants are algorithm labels with per-label overrides (``gsrl[NEIGH3]`` with
 ``gsrl.variant=NEIGH3``), the same general mechanism as ``gsrl compare --set-algo``.
-``gsrl`` is today's GSRL (with the beyond-the-paper keys of issue 11) and ``gsrl[paper]`` the
-paper's algorithm; the figure presets comparing methods run both. The ablation presets
-(fig6g, fig6h, related) vary one part of today's GSRL.
+``gsrl`` is the default GSRL (the paper's algorithm plus the mechanisms beyond the paper that
+``gsrl config`` lists) and ``gsrl[paper]`` the paper's algorithm; the figure presets comparing
+methods run both. The paper's ablation presets (fig6g, fig6h, related) vary one part of the
+default GSRL; ``ablation`` and ``ablation-route`` remove one mechanism beyond the paper at a
+time.
 """
 
 from __future__ import annotations
