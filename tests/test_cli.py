@@ -160,8 +160,8 @@ def test_envs_lists_every_builtin_id() -> None:
 def test_config_says_what_the_default_gsrl_is_above_the_table(
         capsys: pytest.CaptureFixture[str]) -> None:
     """The header names the keys in which the default GSRL differs from the paper's, and they
-    are exactly where the resolved default and gsrl.variant=paper differ; the default is the
-    deep variant key for key."""
+    are exactly where the resolved default and gsrl.method=paper differ; gsrl.variant=deep is
+    the default key for key."""
     from gsrl.config import build_config, config_help
 
     p = gsrl_here(capsys, "config")
@@ -169,18 +169,19 @@ def test_config_says_what_the_default_gsrl_is_above_the_table(
     lines = p.stdout.splitlines()
     blank = lines.index("")
     header, table = " ".join(lines[:blank]), lines[blank + 1:]
-    assert header.startswith("The default GSRL (--algo gsrl) is the paper's algorithm")
-    for words in ("gsrl.variant=deep", "gsrl.variant=paper is the paper's algorithm alone",
+    assert header.startswith("The default GSRL (--algo gsrl, gsrl.method=default) is the "
+                             "paper's algorithm")
+    for words in ("gsrl.method=paper is the paper's algorithm alone",
                   "Keys shown as (recipe) come from the env's recipe: `gsrl envs ENV`"):
         assert words in header, header
     assert [line.split()[0] for line in table] == [key for key, _, _ in config_help()]
 
     def gsrl_keys(*sets: str) -> dict[str, object]:
         keys = build_config(env="PointMaze-U", sets=list(sets)).to_dict()["gsrl"]
-        return {k: v for k, v in keys.items() if k != "variant"}
+        return {k: v for k, v in keys.items() if k not in ("variant", "method")}
 
-    default, paper = gsrl_keys(), gsrl_keys("gsrl.variant=paper")
+    default, paper = gsrl_keys(), gsrl_keys("gsrl.method=paper")
     assert default == gsrl_keys("gsrl.variant=deep")
     listed = {item.split("=")[0] for item in header.split() if item.startswith("gsrl.")
-              and "=" in item and not item.startswith("gsrl.variant=")}
+              and "=" in item and not item.startswith(("gsrl.variant", "gsrl.method"))}
     assert listed == {f"gsrl.{k}" for k in default if default[k] != paper[k]}

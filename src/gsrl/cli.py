@@ -274,24 +274,25 @@ def _recipe_lines(env_id: str) -> list[str]:
 
 def config_header() -> list[str]:
     """The lines ``gsrl config`` prints above its table: what the default GSRL is (the paper's
-    algorithm plus the beyond-the-paper keys of the ``deep`` variant, listed from
-    :data:`gsrl.config.GSRL_DEFAULTS` where they differ from the ``paper`` variant), and where
-    the keys shown as ``(recipe)`` come from."""
+    algorithm plus the beyond-the-paper keys of ``gsrl.method=default``, listed from
+    :data:`gsrl.config.METHODS` where they differ from the ``paper`` method), and where the keys
+    shown as ``(recipe)`` come from."""
     import textwrap
 
-    from gsrl.config import GSRL_DEFAULTS, VARIANTS
+    from gsrl.config import METHODS
 
     def shown(value: object) -> str:
         return str(value).lower() if isinstance(value, bool) else str(value)
 
-    paper = VARIANTS["paper"]
-    beyond = [f"gsrl.{key}={shown(value)}" for key, value in GSRL_DEFAULTS.items()
+    default, paper = METHODS["default"], METHODS["paper"]
+    beyond = [f"gsrl.{key}={shown(value)}" for key, value in default.items()
               if key in paper and paper[key] != value]
-    text = ("The default GSRL (--algo gsrl) is the paper's algorithm (Sec. 3, UNCERT3 groups) "
-            "plus the mechanisms beyond the paper that gsrl.variant=deep names (the deep route "
-            f"along the graph): {', '.join(beyond)}. gsrl.variant=paper is the paper's "
-            "algorithm alone (these keys at the paper's values). Keys shown as (recipe) come "
-            "from the env's recipe: `gsrl envs ENV` shows them.")
+    text = ("The default GSRL (--algo gsrl, gsrl.method=default) is the paper's algorithm "
+            "(Sec. 3, UNCERT3 groups) plus the mechanisms beyond the paper (the deep route "
+            f"along the graph): {', '.join(beyond)}. gsrl.method=paper is the paper's "
+            "algorithm alone (these keys at the paper's values); gsrl.variant names the "
+            "paper's ablation settings, on either method. Keys shown as (recipe) come from the "
+            "env's recipe: `gsrl envs ENV` shows them.")
     return textwrap.wrap(text, width=100, break_on_hyphens=False)
 
 

@@ -173,8 +173,9 @@ class TrainConfig:
     eval_episode_steps: int = key(UNSET, ge=0, help=
         "steps per evaluation episode (success at the last); empty = the env's recipe (F.2: 500)")
     algo: Literal["her", "gsrl", "cher", "goalgan", "map", "mega"] = key("gsrl", help=
-        "method: gsrl (the paper), her (DDPG/DQN + HER alone), or a baseline: cher, goalgan, map, "
-        "mega")
+        "method: gsrl (the paper's GSRL plus the mechanisms beyond the paper of "
+        "gsrl.method=default; gsrl.method=paper: the paper's alone), her (DDPG/DQN + HER "
+        "alone), or a baseline: cher, goalgan, map, mega")
     backbone: Literal["auto", "ddpg", "td3", "sac", "dqn"] = key("auto", help=
         "off-policy learner: auto (ddpg: continuous, dqn: discrete actions), ddpg, td3, sac, dqn")
     steps: int = key(UNSET, ge=1, help=
