@@ -55,8 +55,7 @@ RANGES: dict[str, tuple[float | None, bool, float | None, bool]] = {
     "dqn.target_update_interval": (1, False, None, False),
     "gsrl.bins": (2, False, None, False), "gsrl.n_groups": (1, False, None, False),
     "gsrl.max_degree": (-1, False, None, False), "gsrl.related_fraction": (0, False, 1, False),
-    "gsrl.novelty": (0, False, None, False), "gsrl.go_explore": (0, False, 1, False),
-    "gsrl.explored_quantile": (0, False, 1, False), "gsrl.reach_hops": (1, False, None, False),
+    "gsrl.go_explore": (0, False, 1, False), "gsrl.reach_hops": (1, False, None, False),
     "gsrl.target_share": (0, False, 1, False), "gsrl.give_up": (0, False, None, False),
     "gsrl.depth": (0, False, None, False),
     "gsrl.waypoint_hops": (0, False, None, False),
@@ -103,11 +102,12 @@ CHOICES = {
     "backbone": ("auto", "ddpg", "td3", "sac", "dqn"),
     "goal_selection_strategy": ("future", "final", "episode"),
     "target_update": ("step", "phase"),
-    "gsrl.variant": ("NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3", "DISCRETE10",
-                     "DISCRETE20", "DISCRETE30", "ALL", "RELATED"),
+    "recipe": ("default", "paper"), "gsrl.method": ("default", "paper"),
+    "gsrl.variant": ("", "NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3", "DISCRETE10",
+                     "DISCRETE20", "DISCRETE30", "ALL", "RELATED", "paper", "deep"),
     "gsrl.group_mode": ("uncertain", "neighbour"), "gsrl.related_anchor": ("last", "episode"),
     "gsrl.certainty": ("degree", "good_turing"), "gsrl.last_candidate": ("always", "boundary"),
-    "gsrl.reach": ("none", "value", "hops"),
+    "gsrl.reach": ("none", "hops"),
     "cher.proximity": ("desired", "achieved"),
     "goalgan.label_reached": ("any", "last"), "goalgan.pretrain": ("uniform", "warmup"),
     "device": ("auto", "cpu", "cuda", "cuda:0", "cuda:3", "mps"),
@@ -121,11 +121,22 @@ TRUE_WORDS = {"true", "yes", "1", "on", "false", "no", "0", "off"}
 
 SECTIONS = tuple(name for name, tp in typing.get_type_hints(TrainConfig).items()
                  if dataclasses.is_dataclass(tp))
+
+
+def _unset(key: str) -> bool:
+    """The key's default is empty (resolved from the env's recipe or the GSRL method)."""
+    obj: Any = TrainConfig()
+    *path, leaf = key.split(".")
+    for part in path:
+        obj = getattr(obj, part)
+    return getattr(obj, leaf) is None
 KEYS = [k for k, _, _ in config_help()]
 
 
-# keys that may be left empty (None / "none" / "null": the env preset's choice)
-OPTIONAL = {"normalize", "target_clip", "action_l2"}
+# keys that may be left empty (None / "none" / "null": the env's recipe or the GSRL method fills
+# them when the configuration is resolved)
+OPTIONAL = {key for key, default, _ in config_help()
+            if default == "(recipe)" or key.startswith("gsrl.") and _unset(key)}
 NONE_WORDS = ("none", "null")
 
 
@@ -136,7 +147,7 @@ def leaf_type(key: str) -> Any:
     for part in path:
         obj = typing.get_type_hints(obj)[part]
     tp = typing.get_type_hints(obj)[leaf]
-    if key in OPTIONAL:
+    if key in OPTIONAL and type(None) in typing.get_args(tp):
         (tp,) = [a for a in typing.get_args(tp) if a is not type(None)]
     return tp
 

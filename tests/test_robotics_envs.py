@@ -76,7 +76,7 @@ def rollout(env: gym.Env, seed: int, steps: int) -> list[tuple]:
 def test_ids_are_registered_and_listed() -> None:
     listed = CliRunner().invoke(app, ["envs"])
     assert listed.exit_code == 0
-    ids = {line.split()[0] for line in listed.output.splitlines()}
+    ids = {line.split()[0] for line in listed.output.splitlines() if line[:1].strip()}
     assert set(IDS) <= ids and "PointMaze-U" in ids
     assert set(IDS) == {"AntMaze-U", "AntMaze-U-Far", "AntMaze-U-Obstacle", "FetchPush",
                         "FetchPush-Obstacle"}
@@ -482,10 +482,11 @@ def test_resumed_robotic_run_matches_the_uninterrupted_one(env_id: str, tmp_path
     from resume_helpers import crash_after_first_checkpoint, logged_rows
 
     sets = [*TINY, f"env={env_id}", "algo=gsrl", "steps=800", "eval_freq=400",
-            "checkpoint_every=300", "checkpoint_keep=3"]
+            "checkpoint_every=300", "checkpoint_keep=3", "train_episode_steps=200"]
     full = train(build_config(None, sets), tmp_path / "full", echo=False).run_dir
     checkpoints = list_checkpoints(full)
-    # due at 300, taken at the episode end (200-step episodes); the final one at 800
+    # due at 300, taken at the episode end (200-step episodes, FetchPush's recipe has 50);
+    # the final one at 800
     assert [int(p.name.split("_")[1]) for p in checkpoints] == [400, 800]
     crashed = tmp_path / "crashed"
     crash_after_first_checkpoint(full, crashed)
