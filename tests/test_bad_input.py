@@ -136,7 +136,7 @@ KEYS = [k for k, _, _ in config_help()]
 # keys that may be left empty (None / "none" / "null": the env's recipe or the GSRL method fills
 # them when the configuration is resolved)
 OPTIONAL = {key for key, default, _ in config_help()
-            if default == "(recipe)" or key.startswith("gsrl.") and _unset(key)}
+            if default == "(recipe)" or (key.startswith("gsrl.") and _unset(key))}
 NONE_WORDS = ("none", "null")
 
 
