@@ -7,6 +7,7 @@ import dataclasses
 from pathlib import Path
 
 import pytest
+import yaml
 
 from gsrl.config import (
     ConfigError,
@@ -126,3 +127,34 @@ def test_example_configs_build_and_fetchpush_is_two_workers_throughput() -> None
     assert c.target_update == "phase"
     assert (1 - c.tau) ** 4 == pytest.approx(0.95, abs=0.002)
     assert c.eval_episode_steps == c.train_episode_steps == 50
+
+
+@pytest.mark.parametrize(("sets", "message"), [
+    (["gsrl.novelty=0.5"], "gsrl.novelty was removed (no measured gain, "
+                           "docs/results/archive/mechanisms_dev_2seeds; the default ranks goals "
+                           "by gsrl.depth and drops missed ones with gsrl.give_up)"),
+    (["gsrl.explored_quantile=0.5"], "gsrl.explored_quantile was removed (no measured gain, "
+                                     "never in a default; the default ranks goals by "
+                                     "gsrl.depth and drops missed ones with gsrl.give_up)"),
+    (["gsrl.reach=value"], "gsrl.reach=value was removed (no measured gain, "
+                           "docs/results/archive/mechanisms_dev_2seeds; use gsrl.reach=hops, or "
+                           "--algo mega for MEGA's own value cutoff)"),
+])
+def test_a_removed_key_says_so_and_what_to_use(sets: list[str], message: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        build_config(None, sets)
+    assert str(err.value) == message and "\n" not in message
+
+
+def test_an_older_runs_config_file_with_the_removed_keys_off_still_loads(tmp_path) -> None:
+    """The config.yaml of a run made before the removal holds the removed keys at what every
+    run does now (novelty 0, explored_quantile 1): read, and ignored."""
+    data = TrainConfig(env="PointMaze-U").to_dict()
+    data["gsrl"].update(novelty=0.0, explored_quantile=1.0)
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert build_config(path).gsrl == build_config(None, ["env=PointMaze-U"]).gsrl
+    data["gsrl"]["novelty"] = 1.0                           # a run that used it: refused
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r"^gsrl\.novelty was removed"):
+        build_config(path)

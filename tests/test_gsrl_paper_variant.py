@@ -53,5 +53,5 @@ def test_a_gsrl_label_naming_a_variant_runs_it() -> None:
     neigh = specs["gsrl[NEIGH3]"].sets
     assert neigh.index("gsrl.variant=NEIGH3") < neigh.index("gsrl.n_groups=4")  # explicit wins
     paper = build_config(None, list(specs["gsrl[paper]"].sets)).gsrl
-    assert (paper.certainty, paper.novelty, paper.last_candidate, paper.go_explore) == (
-        "degree", 0.0, "always", 0.0)
+    assert (paper.certainty, paper.last_candidate, paper.go_explore) == (
+        "degree", "always", 0.0)

@@ -8,7 +8,7 @@ import itertools
 import numpy as np
 import pytest
 
-from gsrl.baselines.mega import AdaptiveCutoff
+from gsrl.core.curriculum import HopCutoff
 from gsrl.core.discretiser import UniformDiscretiser
 from gsrl.core.graph import TransitionGraph
 from gsrl.core.groups import N_GROUP_FEATURES
@@ -125,17 +125,17 @@ def test_feed_holds_every_transition_of_the_episode_when_the_next_goal_is_chosen
     assert feed.last_cell == cells[-1]
 
 
-def _dead_end_proposer(certainty: str, novelty: float, last: str,
-                       reach: AdaptiveCutoff | None = None) -> GSRLProposer:
+def _dead_end_proposer(certainty: str, last: str, reach: HopCutoff | None = None
+                       ) -> GSRLProposer:
     """Cells (0..5, 0) walked once, then an episode spent at the dead end (2.5, 0.5), the cell
-    the fake critic values most (the trap of issue 11: high value, never leaves Def. 1's
+    the fake critic values most (the far-goal trap: high value, never leaves Def. 1's
     boundary, and it is ``s_last``)."""
     feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
                      TransitionGraph("continuous", max_degree=9,
                                      certainty=certainty),  # type: ignore[arg-type]
                      discrete_actions=False)
     proposer = GSRLProposer(feed, GroupSelector(N_GROUP_FEATURES, seed=0), "uncertain", 1,
-                            selector_steps=1, novelty=novelty, last=last,  # type: ignore[arg-type]
+                            selector_steps=1, last=last,  # type: ignore[arg-type]
                             reach=reach)
     proposer.set_value_function(_value)
     _walk(feed, [(0.5 + x, 0.5) for x in range(6)])
@@ -145,34 +145,27 @@ def _dead_end_proposer(certainty: str, novelty: float, last: str,
 
 
 def test_the_paper_goal_is_the_dead_end_and_each_fix_moves_it() -> None:
-    def goal(certainty: str, novelty: float, last: str) -> list[float]:
-        p = _dead_end_proposer(certainty, novelty, last)
+    def goal(certainty: str, last: str) -> list[float]:
+        p = _dead_end_proposer(certainty, last)
         return p.propose(_reset_obs((0.5, 0.5))).tolist()
 
     # Eq. (4): V = 0 at the dead end, the highest
-    assert goal("degree", 0.0, "always") == [2.5, 0.5]
+    assert goal("degree", "always") == [2.5, 0.5]
     # Good-Turing: successors {3: once, 2: 100 times} -> M = 1/101, round(9/101) = 0: off the
     # boundary, but still s_last and so a candidate of every group
-    assert goal("good_turing", 0.0, "always") == [2.5, 0.5]
+    assert goal("good_turing", "always") == [2.5, 0.5]
     # ... and no longer a candidate with last=boundary: cells 1 and 3 (V = -1) tie, the
     # first in group order wins
-    assert goal("good_turing", 0.0, "boundary") == [1.5, 0.5]
+    assert goal("good_turing", "boundary") == [1.5, 0.5]
     # Def. 1 keeps the dead end on the boundary (out-degree 2 of 9): last=boundary alone
     # changes nothing
-    assert goal("degree", 0.0, "boundary") == [2.5, 0.5]
-    # novelty 1: scores V - log(1 + visits): dead end 0 - log 103 = -4.63; cells 1, 3:
-    # -1 - log 3 = -2.10 (the best); cell 0: -2 - log 2; cell 4: -2 - log 3; cell 5: -3 - log 2
-    assert goal("degree", 1.0, "always") == [1.5, 0.5]
-    # a small weight does not beat a value gap of 1: 0 - 0.1 log 103 = -0.46 > -1 - 0.1 log 3
-    assert goal("degree", 0.1, "always") == [2.5, 0.5]
+    assert goal("degree", "boundary") == [2.5, 0.5]
 
 
 def test_bad_mechanism_arguments_are_errors() -> None:
     feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
                      TransitionGraph("continuous", max_degree=9), discrete_actions=False)
     sel = GroupSelector(N_GROUP_FEATURES, seed=0)
-    with pytest.raises(ValueError, match="novelty"):
-        GSRLProposer(feed, sel, novelty=-1.0)
     with pytest.raises(ValueError, match="last"):
         GSRLProposer(feed, sel, last="never")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="target_share"):
@@ -181,68 +174,27 @@ def test_bad_mechanism_arguments_are_errors() -> None:
         GSRLProposer(feed, sel, give_up=-1)
 
 
-def _value_and_reach(obs: np.ndarray, ag: np.ndarray, goals: np.ndarray) -> np.ndarray:
-    """Value queries for the target (every goal is TARGET): the fake critic above; reach
-    queries V(s_0, g): 2 steps per unit of x between the start and the candidate."""
-    if np.all(goals == TARGET):
-        return _value(obs, ag, goals)
-    return -2.0 * np.abs(goals[:, 0] - ag[:, 0])
-
-
-def test_the_reach_cutoff_keeps_goals_the_agent_can_get_to() -> None:
-    def run(initial_cutoff: float) -> tuple[list[float], GSRLProposer]:
-        p = _dead_end_proposer("degree", 0.0, "always", AdaptiveCutoff(initial_cutoff))
-        p.set_value_function(_value_and_reach)
-        return p.propose(_reset_obs((0.5, 0.5))).tolist(), p
-
-    # from the start (0.5, 0.5): V(s_0, cell x) = -2x; cutoff -3 leaves cells 0 and 1.
-    # The dead end (cell 2, V = 0) is out (V(s_0) = -4); cell 1 (V = -1) beats cell 0 (-2).
-    goal, p = run(-3.0)
-    assert goal == [1.5, 0.5]
-    assert p.stats["goal/cutoff"] == -3.0
-    assert p.stats["goal/reachable"] == pytest.approx(2 / 6)
-    # nothing reachable (cutoff above every value): the most reachable candidate, cell 0
-    goal, _ = run(1.0)
-    assert goal == [0.5, 0.5]
-
-
-def test_the_reach_cutoff_learns_from_behaviour_goal_outcomes() -> None:
-    p = _dead_end_proposer("degree", 0.0, "always", AdaptiveCutoff(-3.0, window=2))
-    p.set_value_function(_value_and_reach)
-    assert p.reach is not None
-    for reached_at in (5, 17):  # two reached goals: success 1.0 >= 0.7 lowers the cutoff
-        p.propose(_reset_obs((0.5, 0.5)))
-        p.episode_end({"behaviour_goal_reached_at": reached_at})
-    p.episode_end({"behaviour_goal_reached_at": -1})  # no goal scored since: not recorded
-    assert list(p.reach.outcomes) == [1.0, 1.0]
-    p.propose(_reset_obs((0.5, 0.5)))
-    # the min candidate value (-10, cell 5) lowers min_cutoff; the cutoff drops by 1 to -4
-    assert p.stats["goal/cutoff"] == -4.0
-
-
-def test_the_least_explored_part_of_the_group() -> None:
-    # visits: cell 0: 1, cells 1-4: 2, cell 5: 1, the dead end (s_last, cell 2): 102.
-    # quantile 0: only the least visited (cells 0 and 5, V = -2 and -3): cell 0
-    p = _dead_end_proposer("degree", 0.0, "always")
-    p.explored_quantile = 0.0
-    assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [0.5, 0.5]
-    # the median (2): cells 0, 1, 3, 4, 5; cells 1 and 3 (V = -1) tie, the first wins
-    p = _dead_end_proposer("degree", 0.0, "always")
-    p.explored_quantile = 0.5
-    assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [1.5, 0.5]
-
-
 def test_the_hop_cutoff_keeps_goals_near_the_start_on_the_graph() -> None:
-    from gsrl.core.curriculum import HopCutoff
-
     # the start (0.5, 0.5) is cell 0; cell x is x hops away along the walk. Radius 1: cells
     # 0 and 1; cell 1 (V = -1) beats cell 0 (V = -2) and the dead end (cell 2, 2 hops)
-    p = _dead_end_proposer("degree", 0.0, "always", HopCutoff(initial=1, floor=1))
+    p = _dead_end_proposer("degree", "always", HopCutoff(initial=1, floor=1))
     assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [1.5, 0.5]
     assert p.stats["goal/cutoff"] == -1.0
     # radius 3: the dead end (V = 0) is in reach again
-    p = _dead_end_proposer("degree", 0.0, "always", HopCutoff(initial=3))
+    p = _dead_end_proposer("degree", "always", HopCutoff(initial=3))
     assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [2.5, 0.5]
+
+
+def test_the_hop_cutoff_learns_from_the_chosen_goals_only() -> None:
+    p = _dead_end_proposer("degree", "always", HopCutoff(initial=1, floor=1, window=2))
+    assert p.reach is not None
+    for reached_at in (5, 17):  # two reached goals: success 1.0 >= 0.7 widens the radius
+        p.propose(_reset_obs((0.5, 0.5)))
+        p.episode_end({"behaviour_goal_reached_at": reached_at})
+    p.episode_end({"behaviour_goal_reached_at": -1})  # no goal chosen since: not recorded
+    assert list(p.reach.outcomes) == [1.0, 1.0]
+    p.propose(_reset_obs((0.5, 0.5)))
+    assert p.stats["goal/cutoff"] == -2.0                # ceil(1 * 1.5) = 2
 
 
 def test_target_share_pursues_the_real_target_only_once_its_cell_is_known() -> None:

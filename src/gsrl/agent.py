@@ -254,19 +254,12 @@ def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
             "neighbour" if g.group_mode == "neighbour" else "uncertain")
         last: Literal["always", "boundary"] = (
             "boundary" if g.last_candidate == "boundary" else "always")
-        reach: AdaptiveCutoff | HopCutoff | None = None
+        reach: HopCutoff | None = None
         if g.reach == "hops":  # beyond the paper: a hop-radius curriculum on the graph
             e = config.mega
             reach = HopCutoff(g.reach_hops, e.cutoff_low, e.cutoff_high, e.cutoff_window)
-        elif g.reach == "value":  # beyond the paper: MEGA's reachability cutoff
-            e = config.mega
-            steps = base.spec.max_episode_steps if base.spec and base.spec.max_episode_steps \
-                else 200
-            reach = AdaptiveCutoff(e.initial_cutoff, config.gamma, int(steps), e.cutoff_low,
-                                   e.cutoff_high, e.cutoff_window)
         proposer = GSRLProposer(feed, selector, mode, g.n_groups, g.selector_steps,
-                                novelty=g.novelty, last=last, reach=reach,
-                                explored_quantile=g.explored_quantile,
+                                last=last, reach=reach,
                                 target_share=g.target_share, give_up=g.give_up,
                                 depth=g.depth,
                                 seed=config.seed + 6)

@@ -73,8 +73,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # the paper's algorithm (Sec. 3 as DESIGN.md reads it): every beyond-the-paper key off
     "paper": {"group_mode": "uncertain", "n_groups": 3, "related_fraction": 1.0,
               "certainty": "degree",
-              "novelty": 0.0, "last_candidate": "always", "go_explore": 0.0,
-              "reach": "none", "explored_quantile": 1.0, "target_share": 0.0, "give_up": 0,
+              "last_candidate": "always", "go_explore": 0.0,
+              "reach": "none", "target_share": 0.0, "give_up": 0,
               "depth": 0.0,
               "waypoint_hops": 0, "waypoints_to_target": True, "eval_waypoints": False,
               "eval_waypoint_patience": 0},
@@ -83,8 +83,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
 
 GSRL_DEFAULTS: dict[str, Any] = {
     "bins": 20, "group_mode": "uncertain", "n_groups": 3, "related_fraction": 0.0,
-    "certainty": "good_turing", "novelty": 0.0, "last_candidate": "boundary", "go_explore": 0.1,
-    "reach": "none", "explored_quantile": 1.0, "target_share": 0.5, "give_up": 3, "depth": 1.0,
+    "certainty": "good_turing", "last_candidate": "boundary", "go_explore": 0.1,
+    "reach": "none", "target_share": 0.5, "give_up": 3, "depth": 1.0,
     "waypoint_hops": 8, "waypoints_to_target": False, "eval_waypoint_patience": 25,
     "eval_waypoints": True,
 }
@@ -155,8 +155,6 @@ class GSRLConfig:
     certainty: str = UNSET
     """beyond the paper: degree (Def. 1: out-degree / distinct actions, the paper) or
     good_turing (uncertainty = round(|A| * share of successors seen once))"""
-    novelty: float = UNSET
-    """beyond the paper: goal score V(s, g*) - novelty * log(1 + visits); 0 = Eq. (4)"""
     last_candidate: str = UNSET
     """beyond the paper: s_last is a goal candidate always (the paper) or only while on the
     boundary (boundary)"""
@@ -165,14 +163,10 @@ class GSRLConfig:
     goal (MEGA's go-explore: 0.1); 0 = the paper"""
     reach: str = UNSET
     """beyond the paper: goal candidates only where reachable from the start, the cutoff
-    following success on behaviour goals: none (the paper); value (V(s_0, g) >= MEGA's
-    adaptive cutoff, its mega.initial_cutoff / cutoff_low / cutoff_high / cutoff_window); hops
-    (graph hops from the start <= H, H x1.5 or /1.5 per 10 outcomes, from reach_hops)"""
+    following success on behaviour goals: none (the paper); hops (graph hops from the start
+    <= H, H x1.5 or /1.5 per 10 outcomes, from reach_hops)"""
     reach_hops: int = 10
     """starting hop radius H of reach=hops"""
-    explored_quantile: float = UNSET
-    """beyond the paper: Eq. (4) only among the chosen group's least-visited members, visits
-    <= this quantile of the group's; 1 = every member (the paper)"""
     target_share: float = UNSET
     """beyond the paper: probability that an episode's behaviour goal is the real target g*
     itself, once g*'s cell is a graph node (it has been reached); 0 = always Eq. (4)"""
@@ -503,12 +497,10 @@ class TrainConfig:
         _check_choice("gsrl.group_mode", g.group_mode, ("uncertain", "neighbour"))
         _check_choice("gsrl.related_anchor", g.related_anchor, ("last", "episode"))
         _check_choice("gsrl.certainty", g.certainty, ("degree", "good_turing"))
-        _check_choice("gsrl.reach", g.reach, ("none", "value", "hops"))
+        _check_choice("gsrl.reach", g.reach, ("none", "hops"))
         _check_range("gsrl.reach_hops", g.reach_hops, low=1)
         _check_choice("gsrl.last_candidate", g.last_candidate, ("always", "boundary"))
-        _check_range("gsrl.novelty", g.novelty, low=0.0)
         _check_range("gsrl.go_explore", g.go_explore, low=0.0, high=1.0)
-        _check_range("gsrl.explored_quantile", g.explored_quantile, low=0.0, high=1.0)
         _check_range("gsrl.target_share", g.target_share, low=0.0, high=1.0)
         _check_range("gsrl.give_up", g.give_up, low=0)
         _check_range("gsrl.depth", g.depth, low=0.0)
@@ -816,6 +808,35 @@ def _coerce(key: str, value: Any, tp: Any) -> Any:
     raise ConfigError(f"{key}: unsupported type {tp}")  # pragma: no cover - programming error
 
 
+REMOVED_KEYS: dict[str, tuple[float | None, str]] = {
+    "gsrl.novelty": (0.0, "no measured gain, docs/results/archive/mechanisms_dev_2seeds; the "
+                     "default ranks goals by gsrl.depth and drops missed ones with gsrl.give_up"),
+    "gsrl.explored_quantile": (1.0, "no measured gain, never in a default; the default ranks "
+                               "goals by gsrl.depth and drops missed ones with gsrl.give_up"),
+    "gsrl.reach=value": (None, "no measured gain, docs/results/archive/mechanisms_dev_2seeds; "
+                         "use gsrl.reach=hops, or --algo mega for MEGA's own value cutoff"),
+}
+"""Keys (or ``key=value`` settings) that were removed: the value that is what every run does
+now (still read, and ignored, from the ``config.yaml`` of older runs; ``None``: none), and why
+(docs/implementation_details.md names the commit that last had each)."""
+
+
+def _removed(key: str, value: Any) -> str | None:
+    """The one-line error for setting a removed key (:data:`REMOVED_KEYS`); ``None`` when
+    ``key=value`` is not removed, or is a removed key at the value every run now has."""
+    name = key if key in REMOVED_KEYS else f"{key}={value}"
+    if name not in REMOVED_KEYS:
+        return None
+    same, why = REMOVED_KEYS[name]
+    if same is not None:
+        try:
+            if float(value) == same:
+                return None
+        except (TypeError, ValueError):
+            pass
+    return f"{name} was removed ({why})"
+
+
 def apply_overrides(config: Any, overrides: dict[str, Any], prefix: str = "") -> Any:
     """Return a copy of dataclass ``config`` with ``overrides`` (possibly nested dicts or dotted
     keys) applied and type-checked.
@@ -834,6 +855,11 @@ def apply_overrides(config: Any, overrides: dict[str, Any], prefix: str = "") ->
             raise ConfigError(f"{prefix}{raw_key!r}: keys must be strings")
         head, _, rest = raw_key.partition(".")
         full = f"{prefix}{head}"
+        removed = None if rest else _removed(full, value)
+        if removed is not None:
+            raise ConfigError(removed)
+        if head not in types_ and not rest and full in REMOVED_KEYS:
+            continue   # a removed key at what every run does now (an older run's config.yaml)
         if head not in types_:
             known = ", ".join(sorted(types_))
             raise ConfigError(f"unknown config key {full!r}; known keys: {known}")

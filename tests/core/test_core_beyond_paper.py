@@ -1,6 +1,6 @@
 """Beyond-the-paper pieces of the core (docs/implementation_details.md): the Good-Turing
-certainty of the graph and the count-based novelty score of the goal choice, against
-hand-computed answers."""
+certainty of the graph, the hop-radius curriculum and the depth score, against hand-computed
+answers."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gsrl.core.graph import TransitionGraph
-from gsrl.core.groups import best_in_group, depth_scores, novelty_scores
+from gsrl.core.groups import best_in_group, depth_scores
 
 
 def _gt(size: int = 9) -> TransitionGraph:
@@ -84,19 +84,6 @@ def test_unknown_certainty_is_an_error() -> None:
         TransitionGraph("continuous", max_degree=9, certainty="visits")  # type: ignore[arg-type]
 
 
-def test_novelty_scores_by_hand() -> None:
-    values = np.array([-10.0, -12.0, -np.inf])
-    visits = np.array([np.e**4 - 1, 0.0, 3.0])
-    np.testing.assert_allclose(novelty_scores(values, visits, 0.0), values)
-    got = novelty_scores(values, visits, 1.0)
-    np.testing.assert_allclose(got[:2], [-14.0, -12.0])
-    assert got[2] == -np.inf
-    with pytest.raises(ValueError):
-        novelty_scores(values, visits, -1.0)
-    with pytest.raises(ValueError):
-        novelty_scores(values, visits[:2], 1.0)
-
-
 def test_best_in_group_without_s_last() -> None:
     nodes = np.array([1, 2, 7])
     values = np.array([-5.0, -3.0, -1.0])
@@ -104,17 +91,6 @@ def test_best_in_group_without_s_last() -> None:
     assert best_in_group(group, nodes, values) == 7
     assert best_in_group(group, nodes, values, with_last=False) == 2
     assert best_in_group(np.array([7]), nodes, values, with_last=False) == 7  # only s_last
-
-
-def test_least_visited_by_hand() -> None:
-    from gsrl.core.groups import least_visited
-
-    v = np.array([5, 1, 9, 1, 3])
-    np.testing.assert_array_equal(least_visited(v, 0.0), [False, True, False, True, False])
-    np.testing.assert_array_equal(least_visited(v, 0.5), [False, True, False, True, True])
-    assert least_visited(v, 1.0).all() and least_visited(np.zeros(0), 0.5).size == 0
-    with pytest.raises(ValueError):
-        least_visited(v, 1.5)
 
 
 def test_hop_cutoff_by_hand() -> None:

@@ -47,8 +47,6 @@ __all__ = [
     "divide_by_uncertainty",
     "group_candidates",
     "group_features",
-    "least_visited",
-    "novelty_scores",
 ]
 
 #: Column order of :func:`group_features`.
@@ -176,7 +174,7 @@ def _lookup(nodes: np.ndarray, values: np.ndarray, group: np.ndarray) -> np.ndar
 def best_in_group(group: np.ndarray, nodes: np.ndarray, values: np.ndarray,
                   with_last: bool = True) -> int:
     """Eq. (4): the node of ``group`` with the highest value (or any score aligned the same
-    way, e.g. :func:`novelty_scores`).
+    way, e.g. :func:`depth_scores`).
 
     Ties go to the first in group order (boundary nodes before the appended ``s_last``).
     Non-finite values are treated as ``-inf``; if none is finite, ``s_last`` (the group's last
@@ -198,24 +196,6 @@ def best_in_group(group: np.ndarray, nodes: np.ndarray, values: np.ndarray,
     if not finite.any():
         return int(group[-1])
     return int(group[np.argmax(np.where(finite, v, -np.inf))])
-
-
-def novelty_scores(values: np.ndarray, visits: np.ndarray, weight: float) -> np.ndarray:
-    """Beyond the paper: the value of Eq. (4) minus a count-based novelty penalty,
-
-        score(s) = V(s, g*) - weight * log(1 + visits(s)),
-
-    so a cell the agent has already visited ``e^k`` times more often must be worth ``k *
-    weight`` more steps (values in the -1-per-step convention) to be chosen. ``weight = 0`` is
-    Eq. (4) unchanged.
-
-    :param values: ``V(s, g*)`` aligned with the candidates.
-    :param visits: visit counts aligned with the same candidates, ``>= 0``.
-    :param weight: ``>= 0``.
-    :returns: float64 scores aligned with ``values`` (non-finite values stay non-finite).
-    """
-    v, n = _weighted_term(values, visits, weight, "novelty weight and visit counts")
-    return v if weight == 0 else v - float(weight) * np.log1p(n)
 
 
 def _weighted_term(scores: np.ndarray, term: np.ndarray, weight: float,
@@ -242,30 +222,13 @@ def depth_scores(scores: np.ndarray, hops: np.ndarray, weight: float) -> np.ndar
     graph's hop count from the start is real path length, so a weight ``w`` makes one hop
     deeper into the maze worth ``w`` steps of value. ``weight = 0`` is the input unchanged.
 
-    :param scores: candidate scores (``V(s, g*)`` or :func:`novelty_scores`).
+    :param scores: candidate scores (``V(s, g*)``).
     :param hops: hop counts aligned with the same candidates, ``>= 0``.
     :param weight: ``>= 0``.
     :returns: float64 scores aligned with ``scores``.
     """
     v, h = _weighted_term(scores, hops, weight, "depth weight and hop counts")
     return v if weight == 0 else v + float(weight) * h
-
-
-def least_visited(visits: np.ndarray, quantile: float) -> np.ndarray:
-    """Beyond the paper: the least-explored part of a candidate set, a mask of the members
-    whose visit count is at most the ``quantile`` of the set's counts (numpy's ``"higher"``
-    quantile, so at least one member is kept; ``quantile = 1`` keeps every member).
-
-    :param visits: visit counts of the candidates, ``>= 0``.
-    :param quantile: in ``[0, 1]``.
-    :returns: bool mask aligned with ``visits``.
-    """
-    n = np.asarray(visits, dtype=np.float64)
-    if not 0.0 <= quantile <= 1.0:
-        raise ValueError(f"quantile must be in [0, 1], got {quantile}")
-    if n.size == 0 or quantile >= 1.0:
-        return np.ones(n.shape, dtype=bool)
-    return n <= np.quantile(n, quantile, method="higher")
 
 
 def _mean_capped_hops(group: np.ndarray, hops: dict[int, int], cap: int) -> float:

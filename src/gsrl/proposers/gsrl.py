@@ -10,17 +10,13 @@ Per episode, reading like Algorithm 1 (the numbers are its lines):
 - 4: the behaviour goal ``g_{e+1}`` is the representative achieved goal of the highest-value
   state of the chosen group (Eq. 4), values from the critic in one batched pass.
 
-Beyond the paper (``docs/implementation_details.md``), two switches of the goal choice:
-``novelty`` > 0 scores candidates by value minus ``novelty * log(1 + visits)``
-(:func:`~gsrl.core.groups.novelty_scores`) instead of value alone, and ``last="boundary"``
-keeps ``s_last`` a candidate only while it is still on the boundary (it stays appended to every
-group, so the selector's features are unchanged); ``explored_quantile`` < 1 scores only the
-least-visited part of the chosen group; and with a ``reach`` cutoff only candidates deemed
-reachable from the episode's start are scored (the most reachable one when none is), the cutoff
-following the agent's success on its own behaviour goals: a ``reach`` of MEGA's
-:class:`~gsrl.baselines.mega.AdaptiveCutoff` asks the critic, ``V(s_0, g) >= cutoff``
-(``gsrl.reach=value``); a :class:`~gsrl.core.curriculum.HopCutoff` asks the graph,
-``hops(s_0 -> g) <= H`` (``gsrl.reach=hops``). With ``target_share`` > 0, once the real
+Beyond the paper (``docs/implementation_details.md``), switches of the goal choice:
+``last="boundary"`` keeps ``s_last`` a candidate only while it is still on the boundary (it
+stays appended to every group, so the selector's features are unchanged); and with a ``reach``
+cutoff only candidates deemed reachable from the episode's start are scored (the most reachable
+one when none is), the cutoff following the agent's success on its own behaviour goals: a
+:class:`~gsrl.core.curriculum.HopCutoff` asks the graph, ``hops(s_0 -> g) <= H``
+(``gsrl.reach=hops``). With ``target_share`` > 0, once the real
 target's cell is a node of the graph (the agent has been there), that share of episodes
 pursues the real target itself instead (``gsrl.target_share``), so the policy practises the
 task it is evaluated on as soon as exploration has found it (OMEGA's idea, Pitis et al. 2020,
@@ -42,7 +38,6 @@ from typing import Any, Literal
 
 import numpy as np
 
-from gsrl.baselines.mega import AdaptiveCutoff
 from gsrl.core.curriculum import HopCutoff
 from gsrl.core.groups import (
     best_in_group,
@@ -50,8 +45,6 @@ from gsrl.core.groups import (
     divide_boundary,
     group_candidates,
     group_features,
-    least_visited,
-    novelty_scores,
 )
 from gsrl.core.hindsight import group_label, highest_value_node, hindsight_optimal_goal
 from gsrl.proposers.base import GoalProposer
@@ -79,13 +72,9 @@ class GSRLProposer(GoalProposer):
     :param group_mode: ``"uncertain"`` (UNCERT-N) or ``"neighbour"`` (NEIGH-N)
     :param n_groups: N; 1 = NOGroup
     :param selector_steps: selector gradient steps after each new label
-    :param novelty: weight of the count-based novelty penalty of the goal score (0 = Eq. 4)
     :param last: ``"always"`` (the paper: ``s_last`` is a candidate of every group) or
         ``"boundary"`` (only while ``s_last`` is on the boundary)
-    :param reach: reachability cutoff (None: every candidate, the paper): an
-        :class:`AdaptiveCutoff` on ``V(s_0, g)`` or a :class:`HopCutoff` on graph hops
-    :param explored_quantile: score only the least-visited part of the chosen group, members
-        with visits at most this quantile of the group's (1 = every member, the paper)
+    :param reach: reachability cutoff on graph hops (None: every candidate, the paper)
     :param target_share: probability of pursuing the real target itself once its cell is a
         graph node (0 = the paper: always Eq. 4)
     :param give_up: consecutive misses after which a goal cell ranks last (0 = never)
@@ -98,10 +87,9 @@ class GSRLProposer(GoalProposer):
 
     def __init__(self, feed: GraphFeed, selector: GroupSelector,
                  group_mode: Literal["uncertain", "neighbour"] = "uncertain",
-                 n_groups: int = 3, selector_steps: int = 4, novelty: float = 0.0,
+                 n_groups: int = 3, selector_steps: int = 4,
                  last: Literal["always", "boundary"] = "always",
-                 reach: AdaptiveCutoff | HopCutoff | None = None,
-                 explored_quantile: float = 1.0, target_share: float = 0.0,
+                 reach: HopCutoff | None = None, target_share: float = 0.0,
                  give_up: int = 0, depth: float = 0.0, seed: int | None = None):
         super().__init__()
         if depth < 0:
@@ -116,16 +104,10 @@ class GSRLProposer(GoalProposer):
             raise ValueError(f"target_share must be in [0, 1], got {target_share}")
         self.target_share = float(target_share)
         self.rng = np.random.default_rng(seed)
-        if novelty < 0:
-            raise ValueError(f"novelty must be >= 0, got {novelty}")
         if last not in ("always", "boundary"):
             raise ValueError(f"last must be 'always' or 'boundary', got {last!r}")
-        self.novelty = float(novelty)
         self.last = last
         self.reach = reach
-        if not 0.0 <= explored_quantile <= 1.0:
-            raise ValueError(f"explored_quantile must be in [0, 1], got {explored_quantile}")
-        self.explored_quantile = float(explored_quantile)
         self._chose = False  # this episode's goal was scored (its outcome trains the cutoff)
         self.feed = feed
         self.selector = selector
@@ -148,25 +130,15 @@ class GSRLProposer(GoalProposer):
         goals = np.repeat(np.asarray(goal, dtype=np.float64)[None, :], nodes.size, axis=0)
         return np.asarray(self.value_fn(obs, ag, goals), dtype=np.float64)
 
-    def reach_values(self, nodes: np.ndarray, observation: dict[str, np.ndarray],
-                     hops: dict[int, int] | None = None) -> np.ndarray:
+    def reach_values(self, nodes: np.ndarray, hops: dict[int, int] | None = None
+                     ) -> np.ndarray:
         """How reachable each node is from the episode's start: ``-hops(s_0 -> node)`` along
-        the graph with a :class:`HopCutoff` (-1e6 when no path; ``hops``: the start's BFS if
-        already computed), else ``V(s_0, g)`` for the node's representative goal ``g`` (one
-        batched pass; 0 before the model exists)."""
-        if isinstance(self.reach, HopCutoff):
-            start = self.feed.start_cell
-            if hops is None:
-                hops = self.feed.graph.bfs_hops(start) if start is not None else {}
-            return -np.fromiter((hops.get(c, 1e6) for c in nodes.tolist()), dtype=np.float64,
-                                count=nodes.size)
-        if self.value_fn is None or nodes.size == 0:
-            return np.zeros(nodes.size)
-        _obs, goals = self.feed.graph.representatives(nodes)
-        n = nodes.size
-        obs = np.repeat(np.asarray(observation["observation"], np.float64)[None], n, axis=0)
-        ag = np.repeat(np.asarray(observation["achieved_goal"], np.float64)[None], n, axis=0)
-        return np.asarray(self.value_fn(obs, ag, goals), dtype=np.float64)
+        the graph (-1e6 when no path; ``hops``: the start's BFS if already computed)."""
+        start = self.feed.start_cell
+        if hops is None:
+            hops = self.feed.graph.bfs_hops(start) if start is not None else {}
+        return -np.fromiter((hops.get(c, 1e6) for c in nodes.tolist()), dtype=np.float64,
+                            count=nodes.size)
 
     def episode_end(self, info: dict[str, Any]) -> None:
         reached = int(info.get("behaviour_goal_reached_at", -1)) >= 0
@@ -195,16 +167,15 @@ class GSRLProposer(GoalProposer):
         values = self.node_values(nodes, target)
         features = group_features(groups, graph, values, s_last, start, nodes=nodes)
         selected = self.selector.select(features) if self.n_groups > 1 else 0
-        scores = novelty_scores(values, graph.visit_counts(nodes), self.novelty)
+        scores = values
         hops: dict[int, int] | None = None
         if self.depth > 0:  # deeper along recorded transitions beats straight-line value
             hops = graph.bfs_hops(start)
             depths = np.fromiter((hops.get(c, 0) for c in nodes.tolist()), dtype=np.float64,
                                  count=nodes.size)
             scores = depth_scores(scores, depths, self.depth)
-        if self.reach is not None and (self.value_fn is not None
-                                       or isinstance(self.reach, HopCutoff)):
-            v0 = self.reach_values(nodes, observation, hops)
+        if self.reach is not None:
+            v0 = self.reach_values(nodes, hops)
             cutoff = self.reach.update(float(v0.min()))
             reachable = v0 >= cutoff
             # unreachable candidates rank below every reachable one, by reachability
@@ -219,12 +190,6 @@ class GSRLProposer(GoalProposer):
             self.stats["goal/given_up"] = float(given_up.sum())
         with_last = self.last == "always" or graph.in_boundary(s_last)
         group = groups[selected]
-        if self.explored_quantile < 1.0:  # the more-visited part ranks below the rest
-            members = group if with_last or group.size == 1 else group[:-1]
-            crowded = members[~least_visited(graph.visit_counts(members),
-                                             self.explored_quantile)]
-            scores = scores.copy()
-            scores[np.searchsorted(nodes, crowded)] -= 1e6
         goal_cell = best_in_group(group, nodes, scores, with_last)  # line 4, Eq. (4)
         self.snapshot = EpisodeSnapshot(start, boundary, groups, features, selected, target)
         self.stats.update({"goal/group": float(selected), "goal/epsilon": self.selector.epsilon,
