@@ -333,18 +333,19 @@ def test_waypoints_only_on_exploration_episodes_with_to_target_false() -> None:
         + [np.array([x + 0.5, 12.5]) for x in range(11, 1, -1)]
     _walk(feed, [tuple(p) for p in route])
     assert int(feed.discretiser(target)) in feed.graph        # the target is on the map
-    pursue = WaypointWrapper(BehaviourGoalWrapper(make_env("PointMaze-U-Far"), _Fixed(target),
-                                                  feed), feed, hops=4, to_target=False)
+    behaviour = BehaviourGoalWrapper(make_env("PointMaze-U-Far"), _Fixed(target), feed)
+    pursue = WaypointWrapper(behaviour, feed, hops=4, to_target=False, behaviour=behaviour)
     obs, _ = pursue.reset(seed=0)
-    assert pursue.route.aim is None
+    assert behaviour.pursues_target and pursue.route.aim is None
     np.testing.assert_allclose(obs["desired_goal"], target, rtol=0, atol=1e-6)
     near_target = target + np.array([0.1, 0.0])               # same cell, not the target
-    explore = WaypointWrapper(BehaviourGoalWrapper(make_env("PointMaze-U-Far"),
-                                                   _Fixed(near_target), feed), feed, hops=4,
-                              to_target=False)
+    behaviour = BehaviourGoalWrapper(make_env("PointMaze-U-Far"), _Fixed(near_target), feed)
+    explore = WaypointWrapper(behaviour, feed, hops=4, to_target=False, behaviour=behaviour)
     obs, _ = explore.reset(seed=0)
-    assert explore.route.aim is not None
+    assert not behaviour.pursues_target and explore.route.aim is not None
     assert not np.allclose(obs["desired_goal"], near_target)
+    with pytest.raises(ValueError, match="behaviour"):
+        WaypointWrapper(behaviour, feed, hops=4, to_target=False)
 
 
 def test_a_waypoint_not_reached_within_the_patience_ends_the_route() -> None:

@@ -293,13 +293,15 @@ def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
 
     def build_train_env() -> gym.Env:
         # NaN/inf in observations or rewards stop the run before the graph or buffer see them
-        env: gym.Env = BehaviourGoalWrapper(FiniteCheckWrapper(base), proposer, feed)
+        behaviour = BehaviourGoalWrapper(FiniteCheckWrapper(base), proposer, feed)
+        env: gym.Env = behaviour
         if planner is not None and config.map.train_planner:
             env = PlannerWrapper(env, planner, config.map.replan_every, relabel_reward=True)
         if config.algo == "gsrl" and config.gsrl.waypoint_hops > 0:  # beyond the paper
             assert feed is not None
             env = WaypointWrapper(env, feed, config.gsrl.waypoint_hops,
-                                  to_target=config.gsrl.waypoints_to_target)
+                                  to_target=config.gsrl.waypoints_to_target,
+                                  behaviour=behaviour)
         if isinstance(proposer, MEGAProposer) and config.mega.go_explore > 0:
             env = GoExploreWrapper(env, config.mega.go_explore, proposer.report_reached)
             proposer.outcomes_from_wrapper = True  # success = reached at any step (mrl)

@@ -65,6 +65,11 @@ def _scalar(value: Any) -> float:
 class BehaviourGoalWrapper(gym.Wrapper):
     """Replace the desired goal by the proposer's behaviour goal for a whole episode.
 
+    For the wrappers around it (e.g. :class:`WaypointWrapper`): :attr:`pursues_target` says
+    whether this episode's behaviour goal is the real target, and :meth:`add_report` adds
+    their own figures to each episode's goal report (``info["goal_report"]`` at the episode's
+    end, logged per episode).
+
     :param env: a goal-conditioned env (dict observation with ``desired_goal``)
     :param proposer: chooses the behaviour goal at each reset
     :param feed: optional graph feed, given every transition before the proposer chooses
@@ -81,10 +86,27 @@ class BehaviourGoalWrapper(gym.Wrapper):
         self._steps = 0                        # steps of the current episode
         self._reached_at: int | None = None    # first step the behaviour goal was reached
         self._goal_report: dict[str, float] = {}
+        self._reporters: list[Callable[[], dict[str, float]]] = []
         # looked up on the first behaviour-goal step, not per step (HER never needs them)
         self._success: Callable[[np.ndarray, np.ndarray], Any] | None = None
         terminated = getattr(env.unwrapped, "compute_terminated", None)
         self._compute_terminated = terminated if callable(terminated) else None
+
+    @property
+    def pursues_target(self) -> bool:
+        """Whether this episode's behaviour goal is the env's real target itself (set at
+        ``reset()``: the proposer returned the target, e.g. HER's, or GSRL's
+        ``gsrl.target_share`` episodes)."""
+        return self._same_goal
+
+    def add_report(self, report: Callable[[], dict[str, float]]) -> None:
+        """Add figures to every episode's goal report: ``report()`` is asked when an episode
+        ends, and its entries join ``info["goal_report"]`` of that episode's last step.
+
+        A wrapper around this one counts the episode's steps before passing each one in, so
+        its figures include the last step.
+        """
+        self._reporters.append(report)
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
@@ -124,7 +146,10 @@ class BehaviourGoalWrapper(gym.Wrapper):
             # first step (1-based) at which the behaviour goal was reached; -1: never
             info["behaviour_goal_reached_at"] = -1 if self._reached_at is None \
                 else self._reached_at
-            info["goal_report"] = dict(self._goal_report)
+            report = dict(self._goal_report)
+            for more in self._reporters:
+                report.update(more())
+            info["goal_report"] = report
             self.proposer.episode_end(info)
         return self._with_behaviour_goal(obs), float(reward), terminated, truncated, info
 
@@ -165,15 +190,17 @@ class WaypointWrapper(gym.Wrapper):
     the reward is recomputed for it (so a stored transition's reward matches the goal in its
     observation, as MAP's training planner does). ``info["is_success"]`` stays that of the
     behaviour goal, so go-explore, the reach curriculum and the logs judge the behaviour goal;
-    ``goal/waypoint_steps`` (in the episode's goal report) counts the steps spent on waypoints.
+    ``goal/waypoint_steps`` counts the steps spent on waypoints (added to the episode's goal
+    report through :meth:`BehaviourGoalWrapper.add_report`).
 
     With ``relabel_reward=False`` (``gsrl.eval_waypoints``: test-time planning on the graph,
     as MAP plans at test time) it wraps an evaluation env: the policy sees the waypoints
     towards the real target, while reward and success stay the env's own.
 
     With ``to_target=False`` (``gsrl.waypoints_to_target``) an episode whose behaviour goal is
-    the real target itself (``gsrl.target_share``) gets no waypoints: the policy acts for the
-    far goal, so its actor and critic are trained on far goals as well as on waypoints.
+    the real target itself (``gsrl.target_share``; :attr:`BehaviourGoalWrapper.pursues_target`)
+    gets no waypoints: the policy acts for the far goal, so its actor and critic are trained on
+    far goals as well as on waypoints.
 
     With ``patience`` > 0 a waypoint the agent has not reached after that many steps ends
     the route for the rest of the episode: from then on the policy sees the goal itself
@@ -186,14 +213,23 @@ class WaypointWrapper(gym.Wrapper):
     :param relabel_reward: recompute the reward for the waypoint (training)
     :param to_target: also give waypoints when the behaviour goal is the real target
     :param patience: steps allowed per waypoint, 0 = no limit
+    :param behaviour: the behaviour-goal wrapper inside ``env`` whose episodes it plans
+        (training; needed with ``to_target=False``); ``None``: an evaluation env, whose goal is
+        the target
     """
 
     def __init__(self, env: gym.Env, feed: GraphFeed, hops: int, relabel_reward: bool = True,
-                 to_target: bool = True, patience: int = 0):
+                 to_target: bool = True, patience: int = 0,
+                 behaviour: BehaviourGoalWrapper | None = None):
         super().__init__(env)
+        if not to_target and behaviour is None:
+            raise ValueError("to_target=False needs the behaviour-goal wrapper (behaviour=...)")
         self.relabel_reward = relabel_reward
         self.to_target = to_target
         self.patience = int(patience)
+        self.behaviour = behaviour
+        if behaviour is not None:
+            behaviour.add_report(self._report)
         self._on_aim = 0                        # steps since the waypoint last changed
         from gsrl.core.waypoints import GraphRoute
 
@@ -206,7 +242,7 @@ class WaypointWrapper(gym.Wrapper):
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         goal_cell: int | None = int(self.feed.discretiser(obs["desired_goal"]))
-        if not self.to_target and self._pursues_target():
+        if not self.to_target and self.behaviour is not None and self.behaviour.pursues_target:
             goal_cell = None                    # act for the real target itself
         start = int(self.feed.discretiser(obs["achieved_goal"]))
         self._cell, self._goal, self._waypoint_steps, self._on_aim = None, None, 0, 0
@@ -214,14 +250,9 @@ class WaypointWrapper(gym.Wrapper):
         self._aim(start)
         return self._with_waypoint(obs), info
 
-    def _pursues_target(self) -> bool:
-        """Whether the wrapped behaviour-goal wrapper's goal this episode is the real target."""
-        inner = self.env
-        while not isinstance(inner, BehaviourGoalWrapper):
-            if not isinstance(inner, gym.Wrapper):
-                return False                    # an evaluation env: its goal is the target
-            inner = inner.env
-        return inner._same_goal             # set by its reset: behaviour goal == target
+    def _report(self) -> dict[str, float]:
+        """This episode's figure for the goal report."""
+        return {"goal/waypoint_steps": float(self._waypoint_steps)}
 
     def _aim(self, cell: int) -> None:
         waypoint = self.route.waypoint(cell)
@@ -235,16 +266,12 @@ class WaypointWrapper(gym.Wrapper):
             self._goal = None if waypoint is None else self.feed.graph.representative_goal(waypoint)
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        self._waypoint_steps += int(self._goal is not None)   # this action is for a waypoint
         obs, reward, terminated, truncated, info = self.env.step(action)
         if self._goal is not None and self.relabel_reward:  # taken for the waypoint
             reward = float(self.env.unwrapped.compute_reward(  # type: ignore[attr-defined]
                 obs["achieved_goal"], self._goal.astype(obs["desired_goal"].dtype), info))
-        self._waypoint_steps += int(self._goal is not None)
-        if terminated or truncated:
-            report = info.get("goal_report")
-            if isinstance(report, dict):
-                report["goal/waypoint_steps"] = float(self._waypoint_steps)
-        else:
+        if not (terminated or truncated):
             self._aim(int(self.feed.discretiser(obs["achieved_goal"])))
         return self._with_waypoint(obs), float(reward), terminated, truncated, info
 
