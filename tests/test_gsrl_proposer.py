@@ -1,5 +1,5 @@
-"""GSRLProposer (Alg. 1 lines 3-4, 17-18) on hand-built graphs, and the graph feed through the
-env wrapper."""
+"""GSRLProposer (Alg. 1 lines 3-4, 17-18) on hand-built graphs, with and without the parts
+beyond the paper, and the graph feed through the env wrapper."""
 
 from __future__ import annotations
 
@@ -16,6 +16,12 @@ from gsrl.envs.presets import make_env
 from gsrl.proposers.base import GoalProposer
 from gsrl.proposers.graph_feed import GraphFeed
 from gsrl.proposers.gsrl import GSRLProposer
+from gsrl.proposers.parts import Part
+from gsrl.proposers.parts.depth import Depth
+from gsrl.proposers.parts.give_up import GiveUp
+from gsrl.proposers.parts.last_candidate import LastOnBoundary
+from gsrl.proposers.parts.reach import HopReach
+from gsrl.proposers.parts.target_share import TargetShare
 from gsrl.sb3.wrappers import BehaviourGoalWrapper
 from gsrl.selector import GroupSelector
 
@@ -35,11 +41,11 @@ def _walk(feed: GraphFeed, points: list[tuple[float, float]]) -> None:
         feed.step(np.zeros(2), {"observation": np.array(p), "achieved_goal": np.array(p)})
 
 
-def _proposer(n_groups: int) -> GSRLProposer:
+def _proposer(n_groups: int, parts: tuple[Part, ...] = ()) -> GSRLProposer:
     feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
                      TransitionGraph("continuous", max_degree=9), discrete_actions=False)
     proposer = GSRLProposer(feed, GroupSelector(N_GROUP_FEATURES, seed=0), "uncertain",
-                            n_groups, selector_steps=1)
+                            n_groups, selector_steps=1, parts=parts)
     proposer.set_value_function(_value)
     return proposer
 
@@ -125,8 +131,7 @@ def test_feed_holds_every_transition_of_the_episode_when_the_next_goal_is_chosen
     assert feed.last_cell == cells[-1]
 
 
-def _dead_end_proposer(certainty: str, last: str, reach: HopCutoff | None = None
-                       ) -> GSRLProposer:
+def _dead_end_proposer(certainty: str, parts: tuple[Part, ...] = ()) -> GSRLProposer:
     """Cells (0..5, 0) walked once, then an episode spent at the dead end (2.5, 0.5), the cell
     the fake critic values most (the far-goal trap: high value, never leaves Def. 1's
     boundary, and it is ``s_last``)."""
@@ -135,8 +140,7 @@ def _dead_end_proposer(certainty: str, last: str, reach: HopCutoff | None = None
                                      certainty=certainty),  # type: ignore[arg-type]
                      discrete_actions=False)
     proposer = GSRLProposer(feed, GroupSelector(N_GROUP_FEATURES, seed=0), "uncertain", 1,
-                            selector_steps=1, last=last,  # type: ignore[arg-type]
-                            reach=reach)
+                            selector_steps=1, parts=parts)
     proposer.set_value_function(_value)
     _walk(feed, [(0.5 + x, 0.5) for x in range(6)])
     _walk(feed, [(2.5, 0.5)] * 101)  # 100 self-loops at the dead end
@@ -146,7 +150,8 @@ def _dead_end_proposer(certainty: str, last: str, reach: HopCutoff | None = None
 
 def test_the_paper_goal_is_the_dead_end_and_each_fix_moves_it() -> None:
     def goal(certainty: str, last: str) -> list[float]:
-        p = _dead_end_proposer(certainty, last)
+        parts = (LastOnBoundary(),) if last == "boundary" else ()
+        p = _dead_end_proposer(certainty, parts)
         return p.propose(_reset_obs((0.5, 0.5))).tolist()
 
     # Eq. (4): V = 0 at the dead end, the highest
@@ -162,44 +167,33 @@ def test_the_paper_goal_is_the_dead_end_and_each_fix_moves_it() -> None:
     assert goal("degree", "boundary") == [2.5, 0.5]
 
 
-def test_bad_mechanism_arguments_are_errors() -> None:
-    feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
-                     TransitionGraph("continuous", max_degree=9), discrete_actions=False)
-    sel = GroupSelector(N_GROUP_FEATURES, seed=0)
-    with pytest.raises(ValueError, match="last"):
-        GSRLProposer(feed, sel, last="never")  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="target_share"):
-        GSRLProposer(feed, sel, target_share=1.5)
-    with pytest.raises(ValueError, match="give_up"):
-        GSRLProposer(feed, sel, give_up=-1)
-
-
 def test_the_hop_cutoff_keeps_goals_near_the_start_on_the_graph() -> None:
     # the start (0.5, 0.5) is cell 0; cell x is x hops away along the walk. Radius 1: cells
     # 0 and 1; cell 1 (V = -1) beats cell 0 (V = -2) and the dead end (cell 2, 2 hops)
-    p = _dead_end_proposer("degree", "always", HopCutoff(initial=1, floor=1))
+    p = _dead_end_proposer("degree", (HopReach(HopCutoff(initial=1, floor=1)),))
     assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [1.5, 0.5]
     assert p.stats["goal/cutoff"] == -1.0
+    assert p.stats["goal/reachable"] == pytest.approx(2 / 6)
     # radius 3: the dead end (V = 0) is in reach again
-    p = _dead_end_proposer("degree", "always", HopCutoff(initial=3))
+    p = _dead_end_proposer("degree", (HopReach(HopCutoff(initial=3)),))
     assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [2.5, 0.5]
 
 
 def test_the_hop_cutoff_learns_from_the_chosen_goals_only() -> None:
-    p = _dead_end_proposer("degree", "always", HopCutoff(initial=1, floor=1, window=2))
-    assert p.reach is not None
+    reach = HopReach(HopCutoff(initial=1, floor=1, window=2))
+    p = _dead_end_proposer("degree", (reach,))
     for reached_at in (5, 17):  # two reached goals: success 1.0 >= 0.7 widens the radius
         p.propose(_reset_obs((0.5, 0.5)))
         p.episode_end({"behaviour_goal_reached_at": reached_at})
     p.episode_end({"behaviour_goal_reached_at": -1})  # no goal chosen since: not recorded
-    assert list(p.reach.outcomes) == [1.0, 1.0]
+    assert list(reach.cutoff.outcomes) == [1.0, 1.0]
     p.propose(_reset_obs((0.5, 0.5)))
     assert p.stats["goal/cutoff"] == -2.0                # ceil(1 * 1.5) = 2
 
 
 def test_target_share_pursues_the_real_target_only_once_its_cell_is_known() -> None:
-    proposer = _proposer(n_groups=1)
-    proposer.target_share = 0.5
+    share = TargetShare(0.5, seed=7)
+    proposer = _proposer(n_groups=1, parts=(share,))
     _walk(proposer.feed, [(0.5 + x, 0.5) for x in range(6)])   # cells (0,0) .. (5,0)
     picks = []
     for _ in range(40):  # the target (14.5, 0.5) is in cell (14, 0): not a node yet
@@ -208,8 +202,7 @@ def test_target_share_pursues_the_real_target_only_once_its_cell_is_known() -> N
         assert proposer.stats["goal/target_known"] == 0.0
     assert picks == [[2.5, 0.5]] * 40                             # always Eq. (4)
     _walk(proposer.feed, [(5.5 + x, 0.5) for x in range(10)])  # on to cell (14, 0)
-    draws = np.random.default_rng(7)
-    proposer.rng = np.random.default_rng(7)
+    draws = np.random.default_rng(7)   # no draw was made while the target was unknown
     for _ in range(200):
         proposer.feed.start_episode(_reset_obs((0.5, 0.5)))
         goal = proposer.propose(_reset_obs((0.5, 0.5)))
@@ -217,14 +210,14 @@ def test_target_share_pursues_the_real_target_only_once_its_cell_is_known() -> N
         assert proposer.stats["goal/target_pursued"] == float(pursued)
         if pursued:
             np.testing.assert_array_equal(goal, TARGET)
-            assert not proposer._chose                         # the cutoff does not learn
+            assert proposer.goal_cell is None                  # not a chosen cell's episode
         else:
             np.testing.assert_array_equal(goal, [2.5, 0.5])
 
 
 def test_give_up_skips_a_goal_missed_k_times_in_a_row_until_it_is_reached() -> None:
-    proposer = _proposer(n_groups=1)
-    proposer.give_up = 2
+    give_up = GiveUp(2)
+    proposer = _proposer(n_groups=1, parts=(give_up,))
     _walk(proposer.feed, [(0.5 + x, 0.5) for x in range(6)])   # cells (0,0) .. (5,0)
     cell = proposer.feed.discretiser
 
@@ -238,16 +231,16 @@ def test_give_up_skips_a_goal_missed_k_times_in_a_row_until_it_is_reached() -> N
     # the first in boundary order is (1, 0)), which is missed twice as well, and so on
     assert episode(False) == [2.5, 0.5]
     assert episode(False) == [2.5, 0.5]
-    assert proposer.misses == {int(cell(np.array([2.5, 0.5]))): 2}
+    assert give_up.misses == {int(cell(np.array([2.5, 0.5]))): 2}
     assert episode(False) == [1.5, 0.5]
     assert proposer.stats["goal/given_up"] == 1.0
     assert episode(True) == [1.5, 0.5]          # reached: its count is cleared
-    assert int(cell(np.array([1.5, 0.5]))) not in proposer.misses
+    assert int(cell(np.array([1.5, 0.5]))) not in give_up.misses
     assert episode(False) == [1.5, 0.5]
     # with its count cleared (what reaching it does), the best cell is chosen again
-    proposer.misses[int(cell(np.array([2.5, 0.5])))] = 0
+    give_up.misses[int(cell(np.array([2.5, 0.5])))] = 0
     assert episode(True) == [2.5, 0.5]
-    assert proposer.misses == {int(cell(np.array([1.5, 0.5]))): 1}
+    assert give_up.misses == {int(cell(np.array([1.5, 0.5]))): 1}
 
 
 def test_depth_moves_the_goal_from_the_valued_dead_end_to_the_deep_frontier() -> None:
@@ -256,8 +249,9 @@ def test_depth_moves_the_goal_from_the_valued_dead_end_to_the_deep_frontier() ->
     def goal(depth: float) -> tuple[list[float], float | None]:
         feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
                          TransitionGraph("continuous", max_degree=9), discrete_actions=False)
+        parts = (Depth(depth),) if depth > 0 else ()
         proposer = GSRLProposer(feed, GroupSelector(N_GROUP_FEATURES, seed=0), "uncertain",
-                                1, selector_steps=1, depth=depth)
+                                1, selector_steps=1, parts=parts)
         proposer.set_value_function(_value)
         _walk(feed, [(0.5 + x, 0.5) for x in range(10)])      # cells (0,0) .. (9,0), once
         feed.start_episode(_reset_obs((0.5, 0.5)))
@@ -272,11 +266,6 @@ def test_depth_moves_the_goal_from_the_valued_dead_end_to_the_deep_frontier() ->
     # weight 0.5: -|x - 2| + x / 2 = 1 at x = 2, 2 - x / 2 beyond (0.5 at x = 3): the value
     # still wins
     assert goal(0.5) == ([2.5, 0.5], 2.0)
-    with pytest.raises(ValueError, match="depth"):
-        GSRLProposer(GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
-                               TransitionGraph("continuous", max_degree=9),
-                               discrete_actions=False),
-                     GroupSelector(N_GROUP_FEATURES, seed=0), depth=-0.1)
 
 
 class _Fixed(GoalProposer):

@@ -183,8 +183,8 @@ def test_batched_evaluation_plays_the_same_episodes_as_one_env_per_episode(
 
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    from gsrl.agent import graph_eval_wrapper
     from gsrl.evaluate import load_run
+    from gsrl.proposers.parts import build_parts, parts_eval_wrapper
     from gsrl.sb3.callbacks import EVAL_STREAM, evaluation_seed
     from gsrl.sb3.wrappers import WaypointWrapper
     from gsrl.train import make_eval_env
@@ -195,8 +195,7 @@ def test_batched_evaluation_plays_the_same_episodes_as_one_env_per_episode(
     evaluations = np.load(result.run_dir / "evaluations.npz")
     assert evaluations["results"].shape[1] == 3        # 3 episodes per evaluation
     feed = load_run(result.run_dir).eval_env.envs[0].env.feed   # the run's final graph
-    planning = SimpleNamespace(eval_wrapper=graph_eval_wrapper(
-        feed, config.gsrl.waypoint_hops, config.gsrl.eval_waypoint_patience))
+    planning = SimpleNamespace(eval_wrapper=parts_eval_wrapper(build_parts(config), feed))
 
     def play(env: object, episodes: int) -> dict[int, list[tuple[float, ...]]]:
         cells: dict[int, list[tuple[float, ...]]] = {}

@@ -36,7 +36,7 @@ from gsrl.baselines.goalgan import LSGAN, GoalGANProposer
 from gsrl.baselines.map import LandmarkPlanner, PlannerWrapper, planner_from_config, pool_hook
 from gsrl.baselines.mega import AdaptiveCutoff, GoExploreWrapper, MEGAProposer
 from gsrl.config import ConfigError, TrainConfig
-from gsrl.core.curriculum import HopCutoff
+from gsrl.core.certainty import GoodTuringCertainty
 from gsrl.core.discretiser import UniformDiscretiser
 from gsrl.core.graph import TransitionGraph
 from gsrl.core.groups import N_GROUP_FEATURES
@@ -44,13 +44,14 @@ from gsrl.envs.presets import EnvPreset, builtin_preset, get_preset, make_env
 from gsrl.proposers.base import EnvGoalProposer, GoalProposer
 from gsrl.proposers.graph_feed import GraphFeed
 from gsrl.proposers.gsrl import GSRLProposer
+from gsrl.proposers.parts import Part, build_parts, graph_certainty, parts_eval_wrapper
 from gsrl.sb3.agents import make_model, resolve_backbone, value_function
 from gsrl.sb3.buffers import RelatedHerReplayBuffer
 from gsrl.sb3.guards import FiniteCheckWrapper
 from gsrl.sb3.her_buffer import GoalHerReplayBuffer
 from gsrl.sb3.her_update import sparse_reward_levels
 from gsrl.sb3.normalize import GoalVecNormalize
-from gsrl.sb3.wrappers import BehaviourGoalWrapper, EpisodeEndHook, WaypointWrapper
+from gsrl.sb3.wrappers import BehaviourGoalWrapper, EpisodeEndHook
 from gsrl.selector import GroupSelector
 
 
@@ -115,12 +116,15 @@ def goal_bounds(env: gym.Env, goal_low: Sequence[float] | None = None,
 
 def make_feed(config: TrainConfig, env: gym.Env, goal_low: Sequence[float] | None = None,
               goal_high: Sequence[float] | None = None, max_step: float | None = None,
-              exact_cells: bool = False, bins: Sequence[int] = ()) -> GraphFeed:
+              exact_cells: bool = False, bins: Sequence[int] = (),
+              certainty: GoodTuringCertainty | None = None) -> GraphFeed:
     """The discretiser ``phi`` (K = ``gsrl.bins`` per dimension; one bin per cell for
     ``exact_cells``) and an empty transition graph with Def. 1's ``|A|``.
 
     :param max_step: largest per-axis goal change in one step (continuous ``|A|``)
     :param bins: per-dimension K fixed by the env (0: ``gsrl.bins``); empty: none fixed
+    :param certainty: the graph's certainty estimator (a part's,
+        :func:`gsrl.proposers.parts.graph_certainty`); ``None``: Def. 1's
     """
     low, high = goal_bounds(env, goal_low, goal_high)
     if exact_cells:
@@ -136,11 +140,9 @@ def make_feed(config: TrainConfig, env: gym.Env, goal_low: Sequence[float] | Non
         phi = UniformDiscretiser(low, high, k)
     except ValueError as exc:
         raise ConfigError(f"discretiser: {exc}") from None
-    certainty: Literal["degree", "good_turing"] = (
-        "good_turing" if config.gsrl.certainty == "good_turing" else "degree")
+    rule: Literal["degree"] | GoodTuringCertainty = "degree" if certainty is None else certainty
     if isinstance(env.action_space, spaces.Discrete):
-        graph = TransitionGraph("discrete", n_actions=int(env.action_space.n),
-                                certainty=certainty)
+        graph = TransitionGraph("discrete", n_actions=int(env.action_space.n), certainty=rule)
         return GraphFeed(phi, graph, discrete_actions=True)
     degree = config.gsrl.max_degree
     if degree == 0:
@@ -150,7 +152,7 @@ def make_feed(config: TrainConfig, env: gym.Env, goal_low: Sequence[float] | Non
             raise ConfigError("gsrl.max_degree=-1 needs the env's max_step (largest goal "
                               "change per step); give gsrl.max_degree explicitly instead")
         degree = phi.max_degree(max_step)
-    return GraphFeed(phi, TransitionGraph("continuous", max_degree=degree, certainty=certainty),
+    return GraphFeed(phi, TransitionGraph("continuous", max_degree=degree, certainty=rule),
                      discrete_actions=False)
 
 
@@ -238,8 +240,11 @@ def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
            bins: Sequence[int]) -> Agent:
     """The agent of a resolved ``config`` on the env ``base`` (see :func:`make_agent`)."""
     want_graph = config.algo == "gsrl" or config.graph_stats
-    feed = make_feed(config, base, goal_low, goal_high, max_step, exact_cells, bins) \
-        if want_graph else None
+    # GSRL's mechanisms beyond the paper; the certainty part shapes any run's graph
+    parts = build_parts(config)
+    feed = make_feed(config, base, goal_low, goal_high, max_step, exact_cells, bins,
+                     graph_certainty(parts)) if want_graph else None
+    gsrl_parts: list[Part] = parts if config.algo == "gsrl" else []
     proposer: GoalProposer
     buffer_class: type[HerReplayBuffer] = GoalHerReplayBuffer
     buffer_kwargs: dict[str, Any] = {}
@@ -252,17 +257,7 @@ def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
                                  eps_decay_labels=g.epsilon_labels, seed=config.seed)
         mode: Literal["uncertain", "neighbour"] = (
             "neighbour" if g.group_mode == "neighbour" else "uncertain")
-        last: Literal["always", "boundary"] = (
-            "boundary" if g.last_candidate == "boundary" else "always")
-        reach: HopCutoff | None = None
-        if g.reach == "hops":  # beyond the paper: a hop-radius curriculum on the graph
-            e = config.mega
-            reach = HopCutoff(g.reach_hops, e.cutoff_low, e.cutoff_high, e.cutoff_window)
-        proposer = GSRLProposer(feed, selector, mode, g.n_groups, g.selector_steps,
-                                last=last, reach=reach,
-                                target_share=g.target_share, give_up=g.give_up,
-                                depth=g.depth,
-                                seed=config.seed + 6)
+        proposer = GSRLProposer(feed, selector, mode, g.n_groups, g.selector_steps, gsrl_parts)
         buffer_class = RelatedHerReplayBuffer
         buffer_kwargs = {"feed": feed, "related_fraction": g.related_fraction,
                          "related_anchor": g.related_anchor}
@@ -297,17 +292,11 @@ def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
         env: gym.Env = behaviour
         if planner is not None and config.map.train_planner:
             env = PlannerWrapper(env, planner, config.map.replan_every, relabel_reward=True)
-        if config.algo == "gsrl" and config.gsrl.waypoint_hops > 0:  # beyond the paper
-            assert feed is not None
-            env = WaypointWrapper(env, feed, config.gsrl.waypoint_hops,
-                                  to_target=config.gsrl.waypoints_to_target,
-                                  behaviour=behaviour)
+        for part in gsrl_parts:  # GSRL beyond the paper: waypoints, go-explore
+            env = part.wrap_train(env, behaviour)
         if isinstance(proposer, MEGAProposer) and config.mega.go_explore > 0:
             env = GoExploreWrapper(env, config.mega.go_explore, proposer.report_reached)
             proposer.outcomes_from_wrapper = True  # success = reached at any step (mrl)
-            go_explore.append(env)
-        if config.algo == "gsrl" and config.gsrl.go_explore > 0:  # beyond the paper
-            env = GoExploreWrapper(env, config.gsrl.go_explore)
             go_explore.append(env)
         hooks.append(EpisodeEndHook(env))
         return Monitor(hooks[-1])
@@ -329,8 +318,10 @@ def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
     # verbose=0 logs nowhere; without a logger of its own SB3's learn() would still make an
     # empty /tmp/SB3-<time> directory per call (`gsrl train` sets its run directory's logger)
     model.set_logger(Logger(folder=None, output_formats=[]))
-    if go_explore:  # MEGA, GSRL: random actions once the behaviour goal has been reached
+    if go_explore:  # MEGA: random actions once the behaviour goal has been reached
         model.extra_random_prob = go_explore[0].random_prob  # type: ignore[attr-defined]
+    for part in gsrl_parts:  # GSRL's go-explore: the same
+        part.attach(model)
     value_fn = value_function(model, levels)
     proposer.set_value_function(value_fn)
     buffer = model.replay_buffer
@@ -346,20 +337,11 @@ def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
                                        config.map.saved_pool, config.seed)]
         if config.map.eval_planner:
             eval_wrapper = map_eval_wrapper(config, planner)
-    if config.algo == "gsrl" and config.gsrl.eval_waypoints:  # beyond the paper
+    if gsrl_parts:  # GSRL beyond the paper: test-time planning on the training graph
         assert feed is not None
-        eval_wrapper = graph_eval_wrapper(feed, config.gsrl.waypoint_hops,
-                                          config.gsrl.eval_waypoint_patience)
+        eval_wrapper = parts_eval_wrapper(gsrl_parts, feed)
     return Agent(model, proposer, feed, vec_env, eval_wrapper, hooks[0], base, levels,
                  config)
-
-
-def graph_eval_wrapper(feed: GraphFeed, hops: int, patience: int = 0
-                       ) -> Callable[[gym.Env], gym.Env]:
-    """``gsrl.eval_waypoints``: an evaluation env whose policy sees waypoints on the run's
-    graph towards the real target (:class:`WaypointWrapper` without reward relabelling;
-    ``patience``: ``gsrl.eval_waypoint_patience``)."""
-    return lambda env: WaypointWrapper(env, feed, hops, relabel_reward=False, patience=patience)
 
 
 def map_eval_wrapper(config: TrainConfig, planner: LandmarkPlanner

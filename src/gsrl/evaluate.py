@@ -25,6 +25,7 @@ from gsrl.baselines.map import planner_from_config, saved_pool_source
 from gsrl.config import ConfigError, TrainConfig, apply_overrides
 from gsrl.envs.presets import get_preset, make_env
 from gsrl.proposers.base import EnvGoalProposer
+from gsrl.proposers.parts import build_parts, parts_eval_wrapper
 from gsrl.resolve import resolve_config
 from gsrl.sb3.agents import ALGO_CLASSES, value_function
 from gsrl.sb3.her_update import sparse_reward_levels
@@ -148,19 +149,18 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
         planner = planner_from_config(config, value_function(model, levels), source,
                                       max_step=get_preset(config.env).max_step)
         agent = Agent(model, EnvGoalProposer(), None, env, map_eval_wrapper(config, planner))
-    if plan and config.algo == "gsrl" and config.gsrl.eval_waypoints:
-        from gsrl.agent import graph_eval_wrapper
+    planning = [p for p in build_parts(config) if p.plans_at_test_time] \
+        if plan and config.algo == "gsrl" else []
+    if planning:   # GSRL's test-time planning on the run's final graph
         from gsrl.video import run_graph_feed
 
         feed = run_graph_feed(run_dir)
+        keys = ", ".join(p.key for p in planning)
         if feed is None:
-            raise ConfigError(f"{str(run_dir)!r} plans on its graph at evaluation "
-                              "(gsrl.eval_waypoints) but keeps no checkpoint with the graph; "
-                              "set gsrl.eval_waypoints: false in its config.yaml to evaluate "
-                              "the policy alone")
-        agent = Agent(model, EnvGoalProposer(), feed, env,
-                      graph_eval_wrapper(feed, config.gsrl.waypoint_hops,
-                                         config.gsrl.eval_waypoint_patience))
+            raise ConfigError(f"{str(run_dir)!r} plans on its graph at evaluation ({keys}) "
+                              "but keeps no checkpoint with the graph; switch "
+                              f"{keys} off in its config.yaml to evaluate the policy alone")
+        agent = Agent(model, EnvGoalProposer(), feed, env, parts_eval_wrapper(planning, feed))
     eval_env = make_eval_env(config, agent, env_kwargs=env_kwargs, wrap=wrap)
     if stats is not None:
         norm = find_normaliser(eval_env)

@@ -1,4 +1,4 @@
-"""Pickle-free snapshots of gsrl's own objects, for checkpoints (issue 7).
+"""Pickle-free snapshots of gsrl's own objects, for checkpoints.
 
 :func:`capture` turns an object graph into three parts that load without executing code:
 
@@ -11,9 +11,13 @@
 rebuilt from its config first, then its state is restored), so wiring that the constructor sets
 up (the critic as a value function, shared references, envs) is kept, and only state changes.
 Attributes holding functions, methods or classes are wiring and are skipped; a class can list
-more attribute names to skip in ``_checkpoint_exclude``. Objects of classes outside ``gsrl``
-(other than the types handled below) are refused with the attribute path, so a snapshot never
-silently misses state.
+more attribute names to skip in ``_checkpoint_exclude``. An object that says what its state
+is, with ``get_state()`` and ``set_state(state)`` (GSRL's parts, :mod:`gsrl.proposers.parts`),
+is saved as exactly that and restored by ``set_state`` into the rebuilt object. Objects of
+classes outside ``gsrl`` (other than the types handled below) are refused with the attribute
+path, so a snapshot never silently misses state; and an object is restored only from a
+snapshot that holds every attribute of state the rebuilt object has (a checkpoint of an
+older gsrl that kept its state elsewhere is refused, not half restored).
 
 Handled: ``None``, ``bool``, ``int``, ``float``, ``str``, numpy scalars and arrays, ``list``,
 ``tuple``, ``set``, ``frozenset``, ``deque``, ``dict``, ``pathlib.Path``,
@@ -57,6 +61,12 @@ def _is_wiring(value: Any) -> bool:
     """Functions, bound methods, partials and classes: set up by the constructor, not state."""
     return isinstance(value, (types.FunctionType, types.MethodType, types.BuiltinFunctionType,
                               functools.partial, type))
+
+
+def _stateful(obj: Any) -> bool:
+    """``obj`` says what its state is (``get_state()`` / ``set_state(state)``)."""
+    cls = type(obj)
+    return callable(getattr(cls, "get_state", None)) and callable(getattr(cls, "set_state", None))
 
 
 def _attributes(obj: Any) -> dict[str, Any]:
@@ -119,6 +129,8 @@ class _Capture:
         qualname = f"{cls.__module__}:{cls.__qualname__}"
         if not cls.__module__.startswith(_ALLOWED_MODULE_PREFIX):
             raise StateError(f"{path}: cannot snapshot an object of type {qualname}")
+        if _stateful(obj):
+            return {"__state__": qualname, "state": self(obj.get_state(), f"{path}.state")}
         skip = _excluded(obj)
         attrs = {name: self(value, f"{path}.{name}")
                  for name, value in _attributes(obj).items()
@@ -137,6 +149,10 @@ def capture(obj: Any, prefix: str = "root") -> tuple[Any, dict[str, np.ndarray],
     cap = _Capture()
     tree = cap(obj, prefix)
     return tree, cap.arrays, cap.tensors
+
+
+def _qualname(obj: Any) -> str:
+    return f"{type(obj).__module__}:{type(obj).__qualname__}"
 
 
 def _resolve_class(qualname: str) -> type:
@@ -231,14 +247,27 @@ class _Restore:
                 raise StateError(f"{path}: the rebuilt object has no {kind.__name__} to load into")
             into.load_state_dict(self._tensor(key))
             return into
+        if "__state__" in tree:
+            if into is None or _qualname(into) != tree["__state__"]:
+                raise StateError(f"{path}: the rebuilt run has no {tree['__state__']} to "
+                                 "restore into")
+            self.made[path] = into
+            into.set_state(self(tree["state"], into.get_state(), f"{path}.state"))
+            return into
         if "__obj__" in tree:
-            if into is not None and \
-                    f"{type(into).__module__}:{type(into).__qualname__}" == tree["__obj__"]:
+            if into is not None and _qualname(into) == tree["__obj__"]:
                 obj = into
             else:
                 obj = object.__new__(_resolve_class(tree["__obj__"]))
             self.made[path] = obj   # children may refer back to it
             current = _attributes(obj) if obj is into else {}
+            skip = _excluded(obj)
+            missing = sorted(name for name, value in current.items()
+                             if name not in tree["attrs"] and name not in skip
+                             and not _is_wiring(value))
+            if missing:
+                raise StateError(f"{path}: the snapshot holds no {', '.join(missing)} (written "
+                                 "by another version of gsrl?)")
             for name, sub in tree["attrs"].items():
                 value = self(sub, current.get(name), f"{path}.{name}")
                 object.__setattr__(obj, name, value)

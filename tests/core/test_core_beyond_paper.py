@@ -1,14 +1,13 @@
 """Beyond-the-paper pieces of the core (docs/implementation_details.md): the Good-Turing
-certainty of the graph, the hop-radius curriculum and the depth score, against hand-computed
-answers."""
+certainty of the graph and the hop-radius curriculum, against hand-computed answers."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from gsrl.core.certainty import GoodTuringCertainty
 from gsrl.core.graph import TransitionGraph
-from gsrl.core.groups import best_in_group, depth_scores
 
 
 def _gt(size: int = 9) -> TransitionGraph:
@@ -84,44 +83,39 @@ def test_unknown_certainty_is_an_error() -> None:
         TransitionGraph("continuous", max_degree=9, certainty="visits")  # type: ignore[arg-type]
 
 
-def test_best_in_group_without_s_last() -> None:
-    nodes = np.array([1, 2, 7])
-    values = np.array([-5.0, -3.0, -1.0])
-    group = np.array([1, 2, 7])  # 7 is the appended s_last, the best
-    assert best_in_group(group, nodes, values) == 7
-    assert best_in_group(group, nodes, values, with_last=False) == 2
-    assert best_in_group(np.array([7]), nodes, values, with_last=False) == 7  # only s_last
+def test_the_estimator_alone_by_hand() -> None:
+    """|A| = 4: transitions 0->1, 0->1, 0->2 give n = 3, n_1 = 1 (only 2 seen once): M = 1/3,
+    uncertainty round(4/3) = 1; the estimator is what the graph shares."""
+    est = GoodTuringCertainty()
+    assert est.add(0, 1, 1, 4) == 4          # n = 1, n_1 = 1: M = 1
+    assert est.add(0, 1, 1, 4) == 0          # 1 seen twice: n_1 = 0
+    assert est.add(0, 2, 1, 4) == 1          # round(4 / 3) = 1
+    assert (est.count(0, 1), est.count(0, 2), est.count(2, 0)) == (2, 1, 0)
+    assert est.missing_mass(0) == pytest.approx(1 / 3) and est.missing_mass(9) == 1.0
+    g = TransitionGraph("continuous", max_degree=4, certainty=est)
+    g.add_transition(5, 6)
+    assert est.count(5, 6) == 1 and g.uncertainty(5) == 4
 
 
 def test_hop_cutoff_by_hand() -> None:
     from gsrl.core.curriculum import HopCutoff
 
     c = HopCutoff(initial=10, window=4, factor=1.5, floor=2)
-    assert c.update() == -10.0
+    assert c.update() == 10
     for s in (1, 1, 1):
         c.record(s)
-    assert c.update() == -10.0  # window not full yet
+    assert c.update() == 10  # window not full yet
     c.record(0)  # 3/4 = 0.75 >= 0.7: H = ceil(15.0) = 15, outcomes cleared
-    assert c.update() == -15.0 and len(c.outcomes) == 0
+    assert c.update() == 15 and len(c.outcomes) == 0
     for s in (1, 0, 0, 0):  # 0.25 <= 0.3: H = floor(15 / 1.5) = 10
         c.record(s)
-    assert c.update() == -10.0
+    assert c.update() == 10
     for s in (1, 1, 0, 0):  # 0.5: unchanged, outcomes kept (a sliding window)
         c.record(s)
-    assert c.update() == -10.0 and len(c.outcomes) == 4
+    assert c.update() == 10 and len(c.outcomes) == 4
     for _ in range(40):  # failures shrink it to the floor, never below
         c.record(0)
         c.update()
     assert c.radius == 2
     with pytest.raises(ValueError):
         HopCutoff(factor=1.0)
-
-
-def test_depth_scores_add_weighted_hops_by_hand() -> None:
-    np.testing.assert_allclose(depth_scores(np.array([-1.0, -5.0, 0.0]),
-                                            np.array([2, 10, 0]), 0.5), [0.0, 0.0, 0.0])
-    np.testing.assert_array_equal(depth_scores(np.array([-1.0]), np.array([3]), 0.0), [-1.0])
-    with pytest.raises(ValueError, match="depth"):
-        depth_scores(np.array([0.0]), np.array([1]), -1.0)
-    with pytest.raises(ValueError, match="shape"):
-        depth_scores(np.array([0.0, 1.0]), np.array([1]), 1.0)

@@ -13,7 +13,8 @@ that grows by tens of hops:
   outcomes are cleared;
 - candidates with ``hops <= H`` count as reachable.
 
-Pure Python; the proposer supplies the hop counts (``TransitionGraph.bfs_hops``).
+Pure Python; the reach filter (:mod:`gsrl.proposers.parts.reach`) supplies the hop counts
+(``TransitionGraph.bfs_hops``).
 """
 
 from __future__ import annotations
@@ -26,9 +27,6 @@ __all__ = ["HopCutoff"]
 
 class HopCutoff:
     """Adaptive hop radius for "reachable" behaviour goals (module docstring).
-
-    The proposer scores reachability as ``-hops``, so :meth:`update` returns the cutoff
-    ``-H`` on that scale (the interface of :class:`gsrl.baselines.mega.AdaptiveCutoff`).
 
     :param initial: starting radius ``H`` in hops, ``>= 1``
     :param low: success rate at or below which ``H`` shrinks
@@ -53,11 +51,8 @@ class HopCutoff:
         """Add one behaviour-goal outcome (1 = reached)."""
         self.outcomes.append(float(success))
 
-    def update(self, min_value: float = 0.0) -> float:
-        """Adjust once a full window of outcomes is in; return the cutoff ``-H``.
-
-        :param min_value: unused (the interface of MEGA's cutoff)
-        """
+    def update(self) -> int:
+        """Adjust once a full window of outcomes is in; return the radius ``H``."""
         if len(self.outcomes) == self.outcomes.maxlen:
             rate = sum(self.outcomes) / len(self.outcomes)
             if rate >= self.high:
@@ -66,4 +61,4 @@ class HopCutoff:
             elif rate <= self.low:
                 self.radius = max(self.floor, math.floor(self.radius / self.factor))
                 self.outcomes.clear()
-        return -float(self.radius)
+        return self.radius

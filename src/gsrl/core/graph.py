@@ -9,7 +9,8 @@ up to date incrementally, so adding a transition is O(1) amortised:
   actions, exact) or the out-degree of ``s`` (continuous actions, the paper's approximation);
   or, beyond the paper (``certainty="good_turing"``), ``|A|`` times one minus the Good-Turing
   estimate of the chance that the next transition from ``s`` finds a successor never seen
-  (see :meth:`TransitionGraph.missing_mass`), which a cell against a wall can also reach;
+  (:class:`~gsrl.core.certainty.GoodTuringCertainty`), which a cell against a wall can also
+  reach;
 - the boundary ``dG`` (App. A, Fig. 7): nodes with uncertainty ``|A| - cert(s) > 0``;
 - a visit count per node;
 - a representative per node: the latest full observation whose achieved goal fell in the cell,
@@ -31,6 +32,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from gsrl.core.certainty import GoodTuringCertainty
 from gsrl.core.episode_index import EpisodeIndex
 
 __all__ = ["TransitionGraph"]
@@ -73,12 +75,11 @@ class TransitionGraph:
         ``"continuous"`` (certainty = out-degree, Def. 1's approximation).
     :param n_actions: ``|A|`` for discrete mode, ``>= 1``.
     :param max_degree: ``|A|`` for continuous mode, ``>= 1``.
-    :param certainty: ``"degree"`` (Def. 1 as above, the paper) or ``"good_turing"`` (beyond
-        the paper): ``uncertainty(s) = round(|A| * M(s))`` with ``M(s) = n_1(s) / n(s)`` the
-        Good-Turing missing mass of ``s``'s successors (``n(s)`` transitions from ``s``,
-        ``n_1(s)`` successors seen exactly once; ``M = 1`` before any transition). A node then
-        leaves the boundary once new successors have become rare (``M < 1 / (2|A|)``), even
-        when walls cap its out-degree below ``|A|``, and comes back if one turns up.
+    :param certainty: ``"degree"`` (Def. 1 as above, the paper) or, beyond the paper, a
+        :class:`~gsrl.core.certainty.GoodTuringCertainty` (or ``"good_turing"`` for a new one):
+        ``uncertainty(s) = round(|A| * M(s))`` with ``M(s)`` the Good-Turing missing mass of
+        ``s``'s successors. A node then leaves the boundary once new successors have become
+        rare, even when walls cap its out-degree below ``|A|``, and comes back if one turns up.
     :raises ValueError: on an unknown mode or a missing/invalid ``|A|``.
     """
 
@@ -87,7 +88,7 @@ class TransitionGraph:
         mode: Literal["discrete", "continuous"],
         n_actions: int | None = None,
         max_degree: int | None = None,
-        certainty: Literal["degree", "good_turing"] = "degree",
+        certainty: Literal["degree", "good_turing"] | GoodTuringCertainty = "degree",
     ) -> None:
         if mode == "discrete":
             size = n_actions
@@ -102,13 +103,16 @@ class TransitionGraph:
         self.mode: Literal["discrete", "continuous"] = mode
         self.n_actions: int | None = int(n_actions) if n_actions is not None else None
         self.max_degree: int | None = int(max_degree) if max_degree is not None else None
-        if certainty not in ("degree", "good_turing"):
+        if certainty == "good_turing":
+            certainty = GoodTuringCertainty()
+        elif not (certainty == "degree" or isinstance(certainty, GoodTuringCertainty)):
             raise ValueError(f"certainty must be 'degree' or 'good_turing', got {certainty!r}")
         self._size_a = int(size)
         self._discrete = mode == "discrete"
-        self.certainty_mode: Literal["degree", "good_turing"] = certainty
-        self._good_turing = certainty == "good_turing"
-        self._succ: dict[int, dict[int, int]] = {}  # good_turing: u -> {v: transitions u->v}
+        #: the certainty estimator beyond the paper (None: Def. 1)
+        self._estimator = certainty if isinstance(certainty, GoodTuringCertainty) else None
+        self.certainty_mode: Literal["degree", "good_turing"] = (
+            "degree" if self._estimator is None else "good_turing")
 
         # Per node, keyed by cell id (dict membership == node membership).
         self._index: dict[int, int] = {}  # cell id -> dense index
@@ -124,8 +128,6 @@ class TransitionGraph:
         self._cells = np.zeros(self._capacity, dtype=np.int64)
         self._cert = np.zeros(self._capacity, dtype=np.int64)
         self._visits = np.zeros(self._capacity, dtype=np.int64)
-        self._n_from = np.zeros(self._capacity, dtype=np.int64)  # good_turing: n(s)
-        self._n_once = np.zeros(self._capacity, dtype=np.int64)  # good_turing: n_1(s)
         self._has_obs = np.zeros(self._capacity, dtype=np.bool_)
         self._has_ag = np.zeros(self._capacity, dtype=np.bool_)
         self._obs: np.ndarray | None = None  # (capacity, obs_dim), allocated on first obs
@@ -202,8 +204,8 @@ class TransitionGraph:
             out_u.add(v)
             self._in[v].add(u)
             self._n_edges += 1
-        if self._good_turing:
-            self._count_successor(u, iu, v, 1)
+        if self._estimator is not None:
+            self._set_uncertainty(u, iu, self._estimator.add(u, v, 1, self._size_a))
         elif self._discrete:
             acts = self._actions[u]
             a = int(action_key)  # type: ignore[arg-type]  # checked above
@@ -288,19 +290,19 @@ class TransitionGraph:
         return int(self._cert[self._index[int(u)]])
 
     def missing_mass(self, u: int) -> float:
-        """Good-Turing estimate ``M(u) = n_1(u) / n(u)`` of the probability that the next
-        transition from ``u`` reaches a successor not seen from ``u`` before (``n_1``:
-        successors seen exactly once, ``n``: transitions from ``u``); 1.0 before the first.
-        Kept up to date in ``certainty="good_turing"`` mode only.
+        """Good-Turing estimate ``M(u)`` of the probability that the next transition from
+        ``u`` reaches a successor not seen from ``u`` before
+        (:meth:`~gsrl.core.certainty.GoodTuringCertainty.missing_mass`).
 
         :raises KeyError: if ``u`` is not a node.
         :raises ValueError: in ``certainty="degree"`` mode.
         """
-        if not self._good_turing:
+        if self._estimator is None:
             raise ValueError("missing_mass needs a graph built with certainty='good_turing'")
-        iu = self._index[int(u)]
-        n = int(self._n_from[iu])
-        return 1.0 if n == 0 else float(self._n_once[iu]) / n
+        u = int(u)
+        if u not in self._index:
+            raise KeyError(u)
+        return self._estimator.missing_mass(u)
 
     def uncertainty(self, u: int) -> int:
         """``max(|A| - cert(u), 0)``: the number of untaken candidate actions (Sec. 3.1).
@@ -519,9 +521,10 @@ class TransitionGraph:
         else:
             actions = np.zeros((0, 2), dtype=np.int64)
         counts = None
-        if self._good_turing:
+        if self._estimator is not None:
             edges = self.edges()
-            counts = np.fromiter((self._succ[u][v] for u, v in edges.tolist()),
+            count = self._estimator.count
+            counts = np.fromiter((count(u, v) for u, v in edges.tolist()),
                                  dtype=np.int64, count=len(edges))
         return {
             "mode": self.mode,
@@ -560,11 +563,11 @@ class TransitionGraph:
                 g._out[u].add(v)
                 g._in[v].add(u)
                 g._n_edges += 1
-                if g._good_turing:
-                    g._count_successor(u, g._index[u], v, int(n))
+                if g._estimator is not None:
+                    g._set_uncertainty(u, g._index[u], g._estimator.add(u, v, int(n), g._size_a))
                 elif not g._discrete:
                     g._bump_certainty(u, g._index[u])
-        if g._discrete and not g._good_turing:
+        if g._discrete and g._estimator is None:
             for u, a in np.asarray(state["actions"], dtype=np.int64).reshape(-1, 2).tolist():
                 if a not in g._actions[u]:
                     g._actions[u].add(a)
@@ -593,8 +596,6 @@ class TransitionGraph:
         self._in[u] = set()
         if self._discrete:
             self._actions[u] = set()
-        if self._good_turing:
-            self._succ[u] = {}
         self._cells[iu] = u
         # cert = 0 < |A|: a new node is on the boundary.
         self._boundary.add(u)
@@ -608,19 +609,10 @@ class TransitionGraph:
             self._boundary.discard(u)
             self._boundary_cache = None
 
-    def _count_successor(self, u: int, iu: int, v: int, n: int) -> None:
-        """Good-Turing mode: ``n`` more transitions ``u -> v``; update ``n(u)``, ``n_1(u)``,
-        ``cert(u) = |A| - round(|A| * n_1 / n)`` and ``u``'s boundary membership."""
-        succ = self._succ[u]
-        before = succ.get(v, 0)
-        after = before + n
-        succ[v] = after
-        self._n_once[iu] += int(after == 1) - int(before == 1)
-        total = int(self._n_from[iu]) + n
-        self._n_from[iu] = total
-        a = self._size_a
-        unc = min((2 * a * int(self._n_once[iu]) + total) // (2 * total), a)  # round half up
-        self._cert[iu] = a - unc
+    def _set_uncertainty(self, u: int, iu: int, unc: int) -> None:
+        """The estimator's new uncertainty of ``u`` (dense index ``iu``): ``cert(u) =
+        |A| - unc`` and ``u``'s boundary membership (on it while ``unc > 0``)."""
+        self._cert[iu] = self._size_a - unc
         on = u in self._boundary
         if unc > 0 and not on:
             self._boundary.add(u)
@@ -640,8 +632,6 @@ class TransitionGraph:
         self._cells = grow(self._cells)
         self._cert = grow(self._cert)
         self._visits = grow(self._visits)
-        self._n_from = grow(self._n_from)
-        self._n_once = grow(self._n_once)
         self._has_obs = grow(self._has_obs, False)
         self._has_ag = grow(self._has_ag, False)
         if self._obs is not None:

@@ -31,17 +31,18 @@ Non-finite values (e.g. ``-inf`` for a node without a representative) are ignore
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
 
 from gsrl.core.graph import TransitionGraph
+from gsrl.core.ranking import Verdict, rank
 
 __all__ = [
     "GROUP_FEATURE_NAMES",
     "N_GROUP_FEATURES",
     "best_in_group",
-    "depth_scores",
     "divide_boundary",
     "divide_by_neighbours",
     "divide_by_uncertainty",
@@ -164,71 +165,43 @@ def group_candidates(groups: list[np.ndarray]) -> np.ndarray:
     return np.unique(np.concatenate(groups).astype(np.int64))
 
 
-def _lookup(nodes: np.ndarray, values: np.ndarray, group: np.ndarray) -> np.ndarray:
+def _positions(nodes: np.ndarray, group: np.ndarray) -> np.ndarray:
+    """Where each member of ``group`` sits in the sorted ``nodes``."""
     pos = np.searchsorted(nodes, group)
     if (pos >= nodes.size).any() or (nodes[np.minimum(pos, nodes.size - 1)] != group).any():
         raise ValueError("a group node is missing from nodes (values must cover every group)")
-    return values[pos]
+    return pos
+
+
+def _lookup(nodes: np.ndarray, values: np.ndarray, group: np.ndarray) -> np.ndarray:
+    return values[_positions(nodes, group)]
 
 
 def best_in_group(group: np.ndarray, nodes: np.ndarray, values: np.ndarray,
-                  with_last: bool = True) -> int:
+                  verdicts: Sequence[Verdict] = ()) -> int:
     """Eq. (4): the node of ``group`` with the highest value (or any score aligned the same
-    way, e.g. :func:`depth_scores`).
+    way: beyond the paper, value plus score terms such as ``gsrl.depth``).
 
     Ties go to the first in group order (boundary nodes before the appended ``s_last``).
     Non-finite values are treated as ``-inf``; if none is finite, ``s_last`` (the group's last
     element) is returned.
 
+    Beyond the paper, ``verdicts`` of candidate filters (aligned with ``nodes``, highest
+    priority first) rank the candidates before the score (:func:`gsrl.core.ranking.rank`).
+
     :param group: one group (int64 array).
     :param nodes: sorted node ids ``values`` is aligned with (:func:`group_candidates`).
     :param values: float values aligned with ``nodes``.
-    :param with_last: ``False`` (beyond the paper): the appended ``s_last`` is a candidate only
-        when the group has no other member.
+    :param verdicts: the filters' verdicts on ``nodes``; none: Eq. (4) as written.
     :returns: the chosen cell id ``g_e``.
     """
     group = np.asarray(group, dtype=np.int64)
-    v = _lookup(np.asarray(nodes, dtype=np.int64), np.asarray(values, dtype=np.float64), group)
-    if not with_last and group.size > 1:
-        v = v.copy()
-        v[-1] = -np.inf
-    finite = np.isfinite(v)
-    if not finite.any():
+    nodes = np.asarray(nodes, dtype=np.int64)
+    pos = _positions(nodes, group)
+    v = np.asarray(values, dtype=np.float64)[pos]
+    if not np.isfinite(v).any():
         return int(group[-1])
-    return int(group[np.argmax(np.where(finite, v, -np.inf))])
-
-
-def _weighted_term(scores: np.ndarray, term: np.ndarray, weight: float,
-                   what: str) -> tuple[np.ndarray, np.ndarray]:
-    """``scores`` and ``term`` as aligned float64 arrays; ``weight`` and ``term`` must be >= 0."""
-    v = np.asarray(scores, dtype=np.float64)
-    t = np.asarray(term, dtype=np.float64)
-    if v.shape != t.shape:
-        raise ValueError(f"scores shape {v.shape} != shape {t.shape} of the {what.split()[-1]}")
-    if weight < 0 or (t < 0).any():
-        raise ValueError(f"{what} must be >= 0")
-    return v, t
-
-
-def depth_scores(scores: np.ndarray, hops: np.ndarray, weight: float) -> np.ndarray:
-    """Beyond the paper: a goal score that rewards depth on the graph,
-
-        score(s) = score(s) + weight * hops(s_0 -> s),
-
-    with ``hops`` the BFS hop count from the episode's start cell along recorded transitions
-    (0 where no path is recorded). The critic's ``V(s, g*)`` extrapolates by straight-line
-    distance, so in a maze whose target lies behind a wall (the U-shaped far-goal mazes) the
-    cells just under the wall score best although they are the nearest to the start; the
-    graph's hop count from the start is real path length, so a weight ``w`` makes one hop
-    deeper into the maze worth ``w`` steps of value. ``weight = 0`` is the input unchanged.
-
-    :param scores: candidate scores (``V(s, g*)``).
-    :param hops: hop counts aligned with the same candidates, ``>= 0``.
-    :param weight: ``>= 0``.
-    :returns: float64 scores aligned with ``scores``.
-    """
-    v, h = _weighted_term(scores, hops, weight, "depth weight and hop counts")
-    return v if weight == 0 else v + float(weight) * h
+    return int(group[rank(v, [verdict.take(pos) for verdict in verdicts])[0]])
 
 
 def _mean_capped_hops(group: np.ndarray, hops: dict[int, int], cap: int) -> float:
