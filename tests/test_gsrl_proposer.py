@@ -1,5 +1,5 @@
-"""GSRLProposer (Alg. 1 lines 3-4, 17-18) on hand-built graphs, and the graph feed through the
-env wrapper."""
+"""GSRLProposer (Alg. 1 lines 3-4, 17-18) on hand-built graphs, with and without the parts
+beyond the paper, and the graph feed through the env wrapper."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import itertools
 import numpy as np
 import pytest
 
-from gsrl.baselines.mega import AdaptiveCutoff
+from gsrl.core.curriculum import HopCutoff
 from gsrl.core.discretiser import UniformDiscretiser
 from gsrl.core.graph import TransitionGraph
 from gsrl.core.groups import N_GROUP_FEATURES
@@ -16,6 +16,12 @@ from gsrl.envs.presets import make_env
 from gsrl.proposers.base import GoalProposer
 from gsrl.proposers.graph_feed import GraphFeed
 from gsrl.proposers.gsrl import GSRLProposer
+from gsrl.proposers.parts import Part
+from gsrl.proposers.parts.depth import Depth
+from gsrl.proposers.parts.give_up import GiveUp
+from gsrl.proposers.parts.last_candidate import LastOnBoundary
+from gsrl.proposers.parts.reach import HopReach
+from gsrl.proposers.parts.target_share import TargetShare
 from gsrl.sb3.wrappers import BehaviourGoalWrapper
 from gsrl.selector import GroupSelector
 
@@ -35,11 +41,11 @@ def _walk(feed: GraphFeed, points: list[tuple[float, float]]) -> None:
         feed.step(np.zeros(2), {"observation": np.array(p), "achieved_goal": np.array(p)})
 
 
-def _proposer(n_groups: int) -> GSRLProposer:
+def _proposer(n_groups: int, parts: tuple[Part, ...] = ()) -> GSRLProposer:
     feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
                      TransitionGraph("continuous", max_degree=9), discrete_actions=False)
     proposer = GSRLProposer(feed, GroupSelector(N_GROUP_FEATURES, seed=0), "uncertain",
-                            n_groups, selector_steps=1)
+                            n_groups, selector_steps=1, parts=parts)
     proposer.set_value_function(_value)
     return proposer
 
@@ -125,18 +131,16 @@ def test_feed_holds_every_transition_of_the_episode_when_the_next_goal_is_chosen
     assert feed.last_cell == cells[-1]
 
 
-def _dead_end_proposer(certainty: str, novelty: float, last: str,
-                       reach: AdaptiveCutoff | None = None) -> GSRLProposer:
+def _dead_end_proposer(certainty: str, parts: tuple[Part, ...] = ()) -> GSRLProposer:
     """Cells (0..5, 0) walked once, then an episode spent at the dead end (2.5, 0.5), the cell
-    the fake critic values most (the dead-end trap: high value, never leaves Def. 1's
+    the fake critic values most (the far-goal trap: high value, never leaves Def. 1's
     boundary, and it is ``s_last``)."""
     feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
                      TransitionGraph("continuous", max_degree=9,
                                      certainty=certainty),  # type: ignore[arg-type]
                      discrete_actions=False)
     proposer = GSRLProposer(feed, GroupSelector(N_GROUP_FEATURES, seed=0), "uncertain", 1,
-                            selector_steps=1, novelty=novelty, last=last,  # type: ignore[arg-type]
-                            reach=reach)
+                            selector_steps=1, parts=parts)
     proposer.set_value_function(_value)
     _walk(feed, [(0.5 + x, 0.5) for x in range(6)])
     _walk(feed, [(2.5, 0.5)] * 101)  # 100 self-loops at the dead end
@@ -145,109 +149,51 @@ def _dead_end_proposer(certainty: str, novelty: float, last: str,
 
 
 def test_the_paper_goal_is_the_dead_end_and_each_fix_moves_it() -> None:
-    def goal(certainty: str, novelty: float, last: str) -> list[float]:
-        p = _dead_end_proposer(certainty, novelty, last)
+    def goal(certainty: str, last: str) -> list[float]:
+        parts = (LastOnBoundary(),) if last == "boundary" else ()
+        p = _dead_end_proposer(certainty, parts)
         return p.propose(_reset_obs((0.5, 0.5))).tolist()
 
     # Eq. (4): V = 0 at the dead end, the highest
-    assert goal("degree", 0.0, "always") == [2.5, 0.5]
+    assert goal("degree", "always") == [2.5, 0.5]
     # Good-Turing: successors {3: once, 2: 100 times} -> M = 1/101, round(9/101) = 0: off the
     # boundary, but still s_last and so a candidate of every group
-    assert goal("good_turing", 0.0, "always") == [2.5, 0.5]
+    assert goal("good_turing", "always") == [2.5, 0.5]
     # ... and no longer a candidate with last=boundary: cells 1 and 3 (V = -1) tie, the
     # first in group order wins
-    assert goal("good_turing", 0.0, "boundary") == [1.5, 0.5]
+    assert goal("good_turing", "boundary") == [1.5, 0.5]
     # Def. 1 keeps the dead end on the boundary (out-degree 2 of 9): last=boundary alone
     # changes nothing
-    assert goal("degree", 0.0, "boundary") == [2.5, 0.5]
-    # novelty 1: scores V - log(1 + visits): dead end 0 - log 103 = -4.63; cells 1, 3:
-    # -1 - log 3 = -2.10 (the best); cell 0: -2 - log 2; cell 4: -2 - log 3; cell 5: -3 - log 2
-    assert goal("degree", 1.0, "always") == [1.5, 0.5]
-    # a small weight does not beat a value gap of 1: 0 - 0.1 log 103 = -0.46 > -1 - 0.1 log 3
-    assert goal("degree", 0.1, "always") == [2.5, 0.5]
-
-
-def test_bad_mechanism_arguments_are_errors() -> None:
-    feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
-                     TransitionGraph("continuous", max_degree=9), discrete_actions=False)
-    sel = GroupSelector(N_GROUP_FEATURES, seed=0)
-    with pytest.raises(ValueError, match="novelty"):
-        GSRLProposer(feed, sel, novelty=-1.0)
-    with pytest.raises(ValueError, match="last"):
-        GSRLProposer(feed, sel, last="never")  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="target_share"):
-        GSRLProposer(feed, sel, target_share=1.5)
-    with pytest.raises(ValueError, match="give_up"):
-        GSRLProposer(feed, sel, give_up=-1)
-
-
-def _value_and_reach(obs: np.ndarray, ag: np.ndarray, goals: np.ndarray) -> np.ndarray:
-    """Value queries for the target (every goal is TARGET): the fake critic above; reach
-    queries V(s_0, g): 2 steps per unit of x between the start and the candidate."""
-    if np.all(goals == TARGET):
-        return _value(obs, ag, goals)
-    return -2.0 * np.abs(goals[:, 0] - ag[:, 0])
-
-
-def test_the_reach_cutoff_keeps_goals_the_agent_can_get_to() -> None:
-    def run(initial_cutoff: float) -> tuple[list[float], GSRLProposer]:
-        p = _dead_end_proposer("degree", 0.0, "always", AdaptiveCutoff(initial_cutoff))
-        p.set_value_function(_value_and_reach)
-        return p.propose(_reset_obs((0.5, 0.5))).tolist(), p
-
-    # from the start (0.5, 0.5): V(s_0, cell x) = -2x; cutoff -3 leaves cells 0 and 1.
-    # The dead end (cell 2, V = 0) is out (V(s_0) = -4); cell 1 (V = -1) beats cell 0 (-2).
-    goal, p = run(-3.0)
-    assert goal == [1.5, 0.5]
-    assert p.stats["goal/cutoff"] == -3.0
-    assert p.stats["goal/reachable"] == pytest.approx(2 / 6)
-    # nothing reachable (cutoff above every value): the most reachable candidate, cell 0
-    goal, _ = run(1.0)
-    assert goal == [0.5, 0.5]
-
-
-def test_the_reach_cutoff_learns_from_behaviour_goal_outcomes() -> None:
-    p = _dead_end_proposer("degree", 0.0, "always", AdaptiveCutoff(-3.0, window=2))
-    p.set_value_function(_value_and_reach)
-    assert p.reach is not None
-    for reached_at in (5, 17):  # two reached goals: success 1.0 >= 0.7 lowers the cutoff
-        p.propose(_reset_obs((0.5, 0.5)))
-        p.episode_end({"behaviour_goal_reached_at": reached_at})
-    p.episode_end({"behaviour_goal_reached_at": -1})  # no goal scored since: not recorded
-    assert list(p.reach.outcomes) == [1.0, 1.0]
-    p.propose(_reset_obs((0.5, 0.5)))
-    # the min candidate value (-10, cell 5) lowers min_cutoff; the cutoff drops by 1 to -4
-    assert p.stats["goal/cutoff"] == -4.0
-
-
-def test_the_least_explored_part_of_the_group() -> None:
-    # visits: cell 0: 1, cells 1-4: 2, cell 5: 1, the dead end (s_last, cell 2): 102.
-    # quantile 0: only the least visited (cells 0 and 5, V = -2 and -3): cell 0
-    p = _dead_end_proposer("degree", 0.0, "always")
-    p.explored_quantile = 0.0
-    assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [0.5, 0.5]
-    # the median (2): cells 0, 1, 3, 4, 5; cells 1 and 3 (V = -1) tie, the first wins
-    p = _dead_end_proposer("degree", 0.0, "always")
-    p.explored_quantile = 0.5
-    assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [1.5, 0.5]
+    assert goal("degree", "boundary") == [2.5, 0.5]
 
 
 def test_the_hop_cutoff_keeps_goals_near_the_start_on_the_graph() -> None:
-    from gsrl.core.curriculum import HopCutoff
-
     # the start (0.5, 0.5) is cell 0; cell x is x hops away along the walk. Radius 1: cells
     # 0 and 1; cell 1 (V = -1) beats cell 0 (V = -2) and the dead end (cell 2, 2 hops)
-    p = _dead_end_proposer("degree", 0.0, "always", HopCutoff(initial=1, floor=1))
+    p = _dead_end_proposer("degree", (HopReach(HopCutoff(initial=1, floor=1)),))
     assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [1.5, 0.5]
     assert p.stats["goal/cutoff"] == -1.0
+    assert p.stats["goal/reachable"] == pytest.approx(2 / 6)
     # radius 3: the dead end (V = 0) is in reach again
-    p = _dead_end_proposer("degree", 0.0, "always", HopCutoff(initial=3))
+    p = _dead_end_proposer("degree", (HopReach(HopCutoff(initial=3)),))
     assert p.propose(_reset_obs((0.5, 0.5))).tolist() == [2.5, 0.5]
 
 
+def test_the_hop_cutoff_learns_from_the_chosen_goals_only() -> None:
+    reach = HopReach(HopCutoff(initial=1, floor=1, window=2))
+    p = _dead_end_proposer("degree", (reach,))
+    for reached_at in (5, 17):  # two reached goals: success 1.0 >= 0.7 widens the radius
+        p.propose(_reset_obs((0.5, 0.5)))
+        p.episode_end({"behaviour_goal_reached_at": reached_at})
+    p.episode_end({"behaviour_goal_reached_at": -1})  # no goal chosen since: not recorded
+    assert list(reach.cutoff.outcomes) == [1.0, 1.0]
+    p.propose(_reset_obs((0.5, 0.5)))
+    assert p.stats["goal/cutoff"] == -2.0                # ceil(1 * 1.5) = 2
+
+
 def test_target_share_pursues_the_real_target_only_once_its_cell_is_known() -> None:
-    proposer = _proposer(n_groups=1)
-    proposer.target_share = 0.5
+    share = TargetShare(0.5, seed=7)
+    proposer = _proposer(n_groups=1, parts=(share,))
     _walk(proposer.feed, [(0.5 + x, 0.5) for x in range(6)])   # cells (0,0) .. (5,0)
     picks = []
     for _ in range(40):  # the target (14.5, 0.5) is in cell (14, 0): not a node yet
@@ -256,8 +202,7 @@ def test_target_share_pursues_the_real_target_only_once_its_cell_is_known() -> N
         assert proposer.stats["goal/target_known"] == 0.0
     assert picks == [[2.5, 0.5]] * 40                             # always Eq. (4)
     _walk(proposer.feed, [(5.5 + x, 0.5) for x in range(10)])  # on to cell (14, 0)
-    draws = np.random.default_rng(7)
-    proposer.rng = np.random.default_rng(7)
+    draws = np.random.default_rng(7)   # no draw was made while the target was unknown
     for _ in range(200):
         proposer.feed.start_episode(_reset_obs((0.5, 0.5)))
         goal = proposer.propose(_reset_obs((0.5, 0.5)))
@@ -265,14 +210,14 @@ def test_target_share_pursues_the_real_target_only_once_its_cell_is_known() -> N
         assert proposer.stats["goal/target_pursued"] == float(pursued)
         if pursued:
             np.testing.assert_array_equal(goal, TARGET)
-            assert not proposer._chose                         # the cutoff does not learn
+            assert proposer.goal_cell is None                  # not a chosen cell's episode
         else:
             np.testing.assert_array_equal(goal, [2.5, 0.5])
 
 
 def test_give_up_skips_a_goal_missed_k_times_in_a_row_until_it_is_reached() -> None:
-    proposer = _proposer(n_groups=1)
-    proposer.give_up = 2
+    give_up = GiveUp(2)
+    proposer = _proposer(n_groups=1, parts=(give_up,))
     _walk(proposer.feed, [(0.5 + x, 0.5) for x in range(6)])   # cells (0,0) .. (5,0)
     cell = proposer.feed.discretiser
 
@@ -286,16 +231,16 @@ def test_give_up_skips_a_goal_missed_k_times_in_a_row_until_it_is_reached() -> N
     # the first in boundary order is (1, 0)), which is missed twice as well, and so on
     assert episode(False) == [2.5, 0.5]
     assert episode(False) == [2.5, 0.5]
-    assert proposer.misses == {int(cell(np.array([2.5, 0.5]))): 2}
+    assert give_up.misses == {int(cell(np.array([2.5, 0.5]))): 2}
     assert episode(False) == [1.5, 0.5]
     assert proposer.stats["goal/given_up"] == 1.0
     assert episode(True) == [1.5, 0.5]          # reached: its count is cleared
-    assert int(cell(np.array([1.5, 0.5]))) not in proposer.misses
+    assert int(cell(np.array([1.5, 0.5]))) not in give_up.misses
     assert episode(False) == [1.5, 0.5]
     # with its count cleared (what reaching it does), the best cell is chosen again
-    proposer.misses[int(cell(np.array([2.5, 0.5])))] = 0
+    give_up.misses[int(cell(np.array([2.5, 0.5])))] = 0
     assert episode(True) == [2.5, 0.5]
-    assert proposer.misses == {int(cell(np.array([1.5, 0.5]))): 1}
+    assert give_up.misses == {int(cell(np.array([1.5, 0.5]))): 1}
 
 
 def test_depth_moves_the_goal_from_the_valued_dead_end_to_the_deep_frontier() -> None:
@@ -304,8 +249,9 @@ def test_depth_moves_the_goal_from_the_valued_dead_end_to_the_deep_frontier() ->
     def goal(depth: float) -> tuple[list[float], float | None]:
         feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
                          TransitionGraph("continuous", max_degree=9), discrete_actions=False)
+        parts = (Depth(depth),) if depth > 0 else ()
         proposer = GSRLProposer(feed, GroupSelector(N_GROUP_FEATURES, seed=0), "uncertain",
-                                1, selector_steps=1, depth=depth)
+                                1, selector_steps=1, parts=parts)
         proposer.set_value_function(_value)
         _walk(feed, [(0.5 + x, 0.5) for x in range(10)])      # cells (0,0) .. (9,0), once
         feed.start_episode(_reset_obs((0.5, 0.5)))
@@ -320,11 +266,6 @@ def test_depth_moves_the_goal_from_the_valued_dead_end_to_the_deep_frontier() ->
     # weight 0.5: -|x - 2| + x / 2 = 1 at x = 2, 2 - x / 2 beyond (0.5 at x = 3): the value
     # still wins
     assert goal(0.5) == ([2.5, 0.5], 2.0)
-    with pytest.raises(ValueError, match="depth"):
-        GSRLProposer(GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
-                               TransitionGraph("continuous", max_degree=9),
-                               discrete_actions=False),
-                     GroupSelector(N_GROUP_FEATURES, seed=0), depth=-0.1)
 
 
 class _Fixed(GoalProposer):
@@ -381,18 +322,19 @@ def test_waypoints_only_on_exploration_episodes_with_to_target_false() -> None:
         + [np.array([x + 0.5, 12.5]) for x in range(11, 1, -1)]
     _walk(feed, [tuple(p) for p in route])
     assert int(feed.discretiser(target)) in feed.graph        # the target is on the map
-    pursue = WaypointWrapper(BehaviourGoalWrapper(make_env("PointMaze-U-Far"), _Fixed(target),
-                                                  feed), feed, hops=4, to_target=False)
+    behaviour = BehaviourGoalWrapper(make_env("PointMaze-U-Far"), _Fixed(target), feed)
+    pursue = WaypointWrapper(behaviour, feed, hops=4, to_target=False, behaviour=behaviour)
     obs, _ = pursue.reset(seed=0)
-    assert pursue.route.aim is None
+    assert behaviour.pursues_target and pursue.route.aim is None
     np.testing.assert_allclose(obs["desired_goal"], target, rtol=0, atol=1e-6)
     near_target = target + np.array([0.1, 0.0])               # same cell, not the target
-    explore = WaypointWrapper(BehaviourGoalWrapper(make_env("PointMaze-U-Far"),
-                                                   _Fixed(near_target), feed), feed, hops=4,
-                              to_target=False)
+    behaviour = BehaviourGoalWrapper(make_env("PointMaze-U-Far"), _Fixed(near_target), feed)
+    explore = WaypointWrapper(behaviour, feed, hops=4, to_target=False, behaviour=behaviour)
     obs, _ = explore.reset(seed=0)
-    assert explore.route.aim is not None
+    assert not behaviour.pursues_target and explore.route.aim is not None
     assert not np.allclose(obs["desired_goal"], near_target)
+    with pytest.raises(ValueError, match="behaviour"):
+        WaypointWrapper(behaviour, feed, hops=4, to_target=False)
 
 
 def test_a_waypoint_not_reached_within_the_patience_ends_the_route() -> None:
