@@ -6,7 +6,7 @@
 ...                    goal_low=[0, 0], goal_high=[15, 15], max_step=1.0)
 >>> agent.model.learn(20_000)
 
-The pieces are wired as DESIGN.md §3 says: the env is wrapped by a
+The pieces are wired as docs/design.md ("One training episode") says: the env is wrapped by a
 :class:`~gsrl.sb3.wrappers.BehaviourGoalWrapper` whose goal proposer picks each episode's
 behaviour goal and whose :class:`~gsrl.proposers.graph_feed.GraphFeed` grows the transition
 graph; the SB3 model (DDPG/TD3/SAC or DQN) uses a HER replay buffer (GSRL: the related-

@@ -1,6 +1,6 @@
 """Checkpoint and resume a whole training run (``--checkpoint-every``, ``--resume``).
 
-What a checkpoint holds (DESIGN.md: "everything a run needs to continue"):
+What a checkpoint holds (docs/design.md, "The packages": "everything a run needs to continue"):
 
 - the SB3 model: networks, optimisers, counters (steps, updates, episodes, DQN's calls),
   the episode-statistics windows (:func:`gsrl.sb3.checkpoint.capture_model`);

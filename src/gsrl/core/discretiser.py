@@ -2,7 +2,7 @@
 
 GSRL builds its state-transition graph over a discrete space: continuous achieved goals are mapped
 to cells by uniform K-bins discretisation (Sec. 4 "Impact of Discretization", App. F.3: K = 20).
-This module is the ``phi`` of ``docs/DESIGN.md`` §2: ``phi(ag) -> cell id``.
+This module is the ``phi`` of docs/design.md, "How we read the paper": ``phi(ag) -> cell id``.
 
 Cell ids are **C order (row-major)**, exactly :func:`numpy.ravel_multi_index` with
 ``dims = bins``: the last goal dimension varies fastest,
@@ -162,8 +162,9 @@ class UniformDiscretiser:
         A step moving at most ``max_step`` along axis ``i`` crosses at most
         ``c_i = ceil(max_step_i / bin_width_i)`` bin edges either way, so it reaches at most
         ``2 c_i + 1`` bins on that axis (capped at ``K_i``) and
-        ``prod_i min(2 c_i + 1, K_i)`` cells (``docs/DESIGN.md`` §2). Example: the 15x15 maze with
-        K = 20 has bins of 0.75; steps of up to 1 per axis give ``5^2 = 25``.
+        ``prod_i min(2 c_i + 1, K_i)`` cells (docs/design.md, "How we read the paper").
+        Example: the 15x15 maze with K = 20 has bins of 0.75; steps of up to 1 per axis give
+        ``5^2 = 25``.
 
         :param max_step: largest displacement of the achieved goal per env step, per axis
             (scalar or ``(d,)``), ``> 0``.

@@ -137,8 +137,8 @@ class EpisodeIndex:
 
         :param graph: the transition graph giving the neighbourhoods.
         :param anchor_cells: the anchor cells (the current state's cell for per-step updates,
-            or the just-collected episode's cells for per-episode updates, ``docs/DESIGN.md``
-            §2).
+            or the just-collected episode's cells for per-episode updates; docs/design.md,
+            "How we read the paper").
         :returns: sorted unique int64 episode ids.
         """
         cells: set[int] = set()

@@ -222,8 +222,8 @@ def group_features(
 ) -> np.ndarray:
     """Feature vector ``f_n`` of every group for the attention selector (Eq. 2).
 
-    Columns, in the order of :data:`GROUP_FEATURE_NAMES` (``docs/DESIGN.md`` §2), computed over
-    all members of ``C_n`` including the appended ``s_last``:
+    Columns, in the order of :data:`GROUP_FEATURE_NAMES` (docs/design.md, "How we read the
+    paper"), computed over all members of ``C_n`` including the appended ``s_last``:
 
     0. ``log |C_n|``;
     1.-2. mean and max uncertainty divided by ``|A|``;

@@ -7,9 +7,9 @@ start cell, walk the path backwards and take the first node that was on episode 
 boundary ``dG_0^e``: that is ``g_e^*``. The label of Eq. (5) is multi-hot over episode ``e``'s
 groups: every group containing ``g_e^*``.
 
-We intersect with the boundary snapshot (``docs/DESIGN.md`` §2, following Sec. 3.2 "the
-intersection state between P_{e+1} and dG^e" and Prop. 2, which shows ``g_e^*`` lies on the
-boundary); Def. 2's literal "included in G_0^e" is obtained by passing all of episode ``e``'s
+We intersect with the boundary snapshot (docs/design.md, "How we read the paper",
+following Sec. 3.2 "the intersection state between P_{e+1} and dG^e" and Prop. 2, which shows
+``g_e^*`` lies on the boundary); Def. 2's literal "included in G_0^e" is obtained by passing all of episode ``e``'s
 nodes as ``boundary_prev``.
 """
 

@@ -1,4 +1,5 @@
-"""Goal proposers: each chooses the behaviour goal of a training episode (DESIGN.md §3).
+"""Goal proposers: each chooses the behaviour goal of a training episode (docs/design.md, "One
+training episode").
 
 HER's proposer returns the environment's own goal; GSRL, GoalGAN and MEGA choose their own.
 """

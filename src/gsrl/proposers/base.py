@@ -33,7 +33,8 @@ class GoalProposer:
         self.target_goal: np.ndarray | None = None
 
     def set_value_function(self, value_fn: ValueFunction) -> None:
-        """Inject the agent's value function once the model exists (DESIGN.md §3).
+        """Inject the agent's value function once the model exists (docs/design.md, "One
+        training episode").
 
         :param value_fn: batched ``V(obs, goal)``
         """
