@@ -9,8 +9,8 @@ groups: every group containing ``g_e^*``.
 
 We intersect with the boundary snapshot (docs/design.md, "How we read the paper",
 following Sec. 3.2 "the intersection state between P_{e+1} and dG^e" and Prop. 2, which shows
-``g_e^*`` lies on the boundary); Def. 2's literal "included in G_0^e" is obtained by passing all of episode ``e``'s
-nodes as ``boundary_prev``.
+``g_e^*`` lies on the boundary); Def. 2's literal "included in G_0^e" is obtained by passing
+all of episode ``e``'s nodes as ``boundary_prev``.
 """
 
 from __future__ import annotations
