@@ -25,14 +25,15 @@ def _kinds(*sets: str) -> list[type]:
     return [type(p) for p in build_parts(build_config(sets=["env=PointMaze-U-Far", *sets]))]
 
 
-def test_the_default_the_paper_and_the_route() -> None:
+def test_the_default_the_paper_and_the_hop_curriculum() -> None:
     assert _kinds() == [GoodTuring, LastOnBoundary, GiveUp, Depth, TargetShare, Waypoints,
                         GoExplore, EvalWaypoints]
-    assert _kinds("gsrl.variant=paper") == []
-    assert _kinds("gsrl.variant=route") == [GoodTuring, LastOnBoundary, GiveUp, HopReach,
-                                            TargetShare, Waypoints, GoExplore, EvalWaypoints]
-    assert _kinds("gsrl.variant=frontier") == [GoodTuring, LastOnBoundary, HopReach,
-                                               GoExplore]
+    assert _kinds("gsrl.method=paper") == [] == _kinds("gsrl.variant=paper")
+    assert _kinds("gsrl.reach=hops", "gsrl.depth=0") == [
+        GoodTuring, LastOnBoundary, GiveUp, HopReach, TargetShare, Waypoints, GoExplore,
+        EvalWaypoints]
+    assert _kinds("gsrl.method=paper", "gsrl.reach=hops", "gsrl.go_explore=0.1") == [
+        HopReach, GoExplore]
 
 
 def test_every_part_names_a_gsrl_key() -> None:
@@ -52,7 +53,7 @@ def test_a_part_that_refuses_its_settings_is_a_config_error(monkeypatch) -> None
 
 
 def test_each_part_restores_its_own_state_from_a_snapshot() -> None:
-    config = build_config(sets=["env=PointMaze-U-Far", "gsrl.variant=route"])
+    config = build_config(sets=["env=PointMaze-U-Far", "gsrl.reach=hops"])
     parts = build_parts(config)
     give_up = next(p for p in parts if isinstance(p, GiveUp))
     reach = next(p for p in parts if isinstance(p, HopReach))
