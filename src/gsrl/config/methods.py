@@ -70,20 +70,23 @@ GSRL_DEFAULTS: dict[str, Any] = {
 default method on UNCERT3 with K = 20 (F.3)."""
 
 _LAST = "a34b189"   # the last commit with the removed keys and variants
+_DEV = "docs/results/archive/mechanisms_dev_2seeds"
+_INSTEAD = "the default ranks goals by gsrl.depth and drops missed ones with gsrl.give_up"
 REMOVED_KEYS: dict[str, tuple[Any, str]] = {
-    "gsrl.novelty": (0.0, "the visit-count bonus measured no gain on any maze"),
-    "gsrl.explored_quantile": (1.0, "the least-visited filter measured no gain"),
+    "gsrl.novelty": (0.0, f"no measured gain, {_DEV}; {_INSTEAD}"),
+    "gsrl.explored_quantile": (1.0, f"no measured gain, never in a default; {_INSTEAD}"),
 }
-"""Keys gsrl no longer has: ``key -> (its old off value, why it went)``."""
+"""Keys gsrl no longer has: ``key -> (its old off value, why it went and what to use)``; the
+last commit with them is a34b189."""
 
 REMOVED_VALUES: dict[tuple[str, Any], str] = {
-    ("gsrl.reach", "value"): "MEGA's value cutoff as a GSRL filter measured no gain; "
-                             "gsrl.reach=hops is the graph's curriculum",
-    ("gsrl.variant", "route"): "superseded by the default method (gsrl.method=default)",
-    ("gsrl.variant", "waypoints"): "superseded by the default method (gsrl.method=default)",
-    ("gsrl.variant", "frontier"): "superseded by the default method (gsrl.method=default)",
+    ("gsrl.reach", "value"): f"no measured gain, {_DEV}; use gsrl.reach=hops, or --algo mega "
+                             "for MEGA's own value cutoff",
+    ("gsrl.variant", "route"): f"superseded by gsrl.method=default; commit {_LAST} has it",
+    ("gsrl.variant", "waypoints"): f"superseded by gsrl.method=default; commit {_LAST} has it",
+    ("gsrl.variant", "frontier"): f"superseded by gsrl.method=default; commit {_LAST} has it",
 }
-"""Values gsrl no longer takes: ``(key, value) -> why``."""
+"""Values gsrl no longer takes: ``(key, value) -> why, and what to use``."""
 
 
 def removed_key(name: str, value: Any) -> bool:
@@ -102,12 +105,11 @@ def removed_key(name: str, value: Any) -> bool:
         is_off = False
     if is_off:
         return True
-    raise ConfigError(f"{name} was removed ({why}); the last commit with it is {_LAST}")
+    raise ConfigError(f"{name} was removed ({why})")
 
 
 def check_removed_value(name: str, value: Any) -> None:
     """:raises ConfigError: ``value`` of ``name`` was removed (one line: why, and the commit)"""
     why = REMOVED_VALUES.get((name, value)) if isinstance(value, str) else None
     if why is not None:
-        raise ConfigError(f"{name}={value!r} was removed ({why}); the last commit with it is "
-                          f"{_LAST}")
+        raise ConfigError(f"{name}={value} was removed ({why})")
