@@ -373,10 +373,10 @@ def compare(
     try:
         seed_list = parse_seeds(seeds)
         if maze is not None:   # a bad maze or env stops the sweep before anything is written
-            from gsrl.config import TrainConfig, resolve_maze
+            from gsrl.config import TrainConfig, register_maze, resolve_maze
 
-            for env_id in split_list(envs):
-                resolve_maze(TrainConfig(env=env_id, maze=str(maze))).validate()
+            for env_id in split_list(envs):   # registering checks the maze for the family
+                register_maze(resolve_maze(TrainConfig(env=env_id, maze=str(maze))).validate())
             set_ = [*(set_ or []), f"maze={maze}"]
         result = run_compare(split_list(envs), split_list(algos), seed_list, out, steps=steps,
                              sets=set_ or [], algo_sets=set_algo or [], config_file=config,
