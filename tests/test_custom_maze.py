@@ -212,8 +212,10 @@ def test_config_records_the_maze_text_and_checks_its_env(tmp_path: Path) -> None
     assert parse_maze(config.maze) == load_maze(EXAMPLE)
     again = build_config(None, [], env=config.env, maze=config.maze)  # config.yaml round trip
     assert again.env == config.env and again.maze == config.maze
+    from gsrl.resolve import resolve_config
+
     with pytest.raises(ConfigError, match="the env id of a custom maze is 'GridMaze-spiral'"):
-        TrainConfig(env="GridMaze", maze=config.maze).validate()
+        resolve_config(TrainConfig(env="GridMaze", maze=config.maze))   # registers the maze
     yaml_file = tmp_path / "c.yaml"
     yaml_file.write_text(yaml.safe_dump({"env": "PointMaze", "maze": HOOK}))
     assert build_config(yaml_file).env == "PointMaze-hook"
