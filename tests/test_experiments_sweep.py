@@ -180,7 +180,8 @@ def test_compare_and_reproduce_run_the_seeds_given(
     p = gsrl_here(capsys, "reproduce", "f5", "--seeds", "3-4", "--steps", "3000", "--out",
                   str(tmp_path / "range"))
     assert p.returncode == 0, p.stderr
-    assert backend.names == {f"PointMaze-U__{a}__{s}" for a in ("gsrl", "her") for s in (3, 4)}
+    assert backend.names == {f"PointMaze-U__{a}__{s}" for a in ("gsrl", "gsrl[paper]", "her")
+                             for s in (3, 4)}
     assert "budget: 2 seeds x 3000 steps (overridden" in p.stdout
 
 
@@ -399,8 +400,11 @@ def test_every_reproduce_preset_plans_valid_runs(name: str) -> None:
             config = resolve_config(spec)
             budget = steps or build_config(env=spec.env).steps   # None: the env's recipe
             assert config["steps"] == budget and config["algo"] == spec.method
-            if "[" in spec.algo:  # a variant label names its gsrl.variant
-                assert config["gsrl"]["variant"] == spec.algo.split("[")[1].rstrip("]")
+            if "[" in spec.algo:  # a variant label names its gsrl.variant (and method)
+                tag = spec.algo.split("[")[1].rstrip("]")
+                assert config["gsrl"]["variant"] == tag.rpartition("+")[2]
+                if tag.startswith("paper+"):
+                    assert config["gsrl"]["method"] == "paper"
 
 
 def _preset_gsrl_configs(name: str) -> dict[str, dict]:
@@ -428,6 +432,31 @@ def test_the_ablation_preset_removes_one_mechanism_per_label() -> None:
                for label, cfg in configs.items()}
     assert changed == {**{f"gsrl[deep-{m}]": keys for m, keys in _MECHANISM_KEYS.items()},
                        "gsrl[deep-depth]": {"depth"}}
+
+
+@pytest.mark.parametrize(("name", "settings"), [
+    ("fig6g", {"NOGroup": {"n_groups": 1},
+               "UNCERT2": {"group_mode": "uncertain", "n_groups": 2},
+               "UNCERT3": {"group_mode": "uncertain", "n_groups": 3},
+               "UNCERT4": {"group_mode": "uncertain", "n_groups": 4},
+               "NEIGH3": {"group_mode": "neighbour", "n_groups": 3}}),
+    ("fig6h", {f"DISCRETE{k}": {"bins": k} for k in (10, 20, 30)}),
+    ("related", {"ALL": {"related_fraction": 0.0}, "RELATED": {"related_fraction": 1.0}}),
+])
+def test_the_paper_ablations_run_on_both_methods(name: str, settings: dict) -> None:
+    """Each setting runs as the paper ran it (the paper's algorithm, ``gsrl[paper+X]``) and on
+    the default (``gsrl[X]``): the method's keys, with the setting's own keys changed."""
+    from gsrl.config import GSRL_DEFAULTS, METHODS
+
+    configs = _preset_gsrl_configs(name)
+    assert set(configs) == {f"gsrl[{x}]" for x in settings} | {f"gsrl[paper+{x}]" for x in settings}
+    for setting, keys in settings.items():
+        for label, method in ((f"gsrl[{setting}]", "default"),
+                              (f"gsrl[paper+{setting}]", "paper")):
+            cfg = configs[label]
+            expected = {**GSRL_DEFAULTS, **METHODS[method], **keys}
+            assert cfg["method"] == method and cfg["variant"] == setting
+            assert {k: cfg[k] for k in expected} == expected, label
 
 
 def test_reproduce_leaves_out_missing_algorithms_and_runs_the_rest(
@@ -461,7 +490,7 @@ def test_reproduce_takes_a_config_file_and_sets_for_every_run(
     p = gsrl_here(capsys, "reproduce", "f5", "--seeds", "1", "--steps", "3000", "--out",
                   str(tmp_path / "f5"), "--config", str(paper), "--set", "learning_rate=0.002")
     assert p.returncode == 0, p.stderr
-    assert backend.names == {"PointMaze-U__gsrl__0", "PointMaze-U__her__0"}
+    assert backend.names == {f"PointMaze-U__{a}__0" for a in ("gsrl", "gsrl[paper]", "her")}
     for job in backend.jobs:
         assert job.config["recipe"] == "paper" and job.config["learning_rate"] == 0.002
         assert job.config["gsrl"]["method"] == "paper"

@@ -391,7 +391,7 @@ def compare(
 @app.command()
 def reproduce(
     name: Annotated[str | None, typer.Argument(
-        help="experiment: fig6a-h, table1, related, f5, hard, ablation, ablation-route "
+        help="experiment: fig6a-h, table1, related, f5, hard, ablation "
              "(--list)")] = None,
     full: Annotated[bool, typer.Option(help="the paper's budgets and 10 seeds")] = False,
     out: Annotated[Path | None, typer.Option(help="sweep directory (default: "

@@ -24,6 +24,7 @@ from gsrl.config.methods import (
     GSRL_DEFAULTS,
     METHODS,
     REMOVED_KEYS,
+    VARIANT_METHOD,
     VARIANTS,
 )
 from gsrl.config.schema import (
@@ -47,6 +48,7 @@ __all__ = [
     "REMOVED_KEYS",
     "UNSET",
     "VARIANTS",
+    "VARIANT_METHOD",
     "CHERConfig",
     "ConfigError",
     "DQNConfig",

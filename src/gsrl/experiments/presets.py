@@ -14,9 +14,10 @@ Variants are algorithm labels with per-label overrides (``gsrl[NEIGH3]`` with
 ``gsrl.variant=NEIGH3``), the same general mechanism as ``gsrl compare --set-algo``.
 ``gsrl`` is the default GSRL (the paper's algorithm plus the mechanisms beyond the paper that
 ``gsrl config`` lists) and ``gsrl[paper]`` the paper's algorithm; the figure presets comparing
-methods run both. The paper's ablation presets (fig6g, fig6h, related) vary one part of the
-default GSRL; ``ablation`` and ``ablation-route`` remove one mechanism beyond the paper at a
-time.
+methods run both. The paper's ablation presets (fig6g, table1, fig6h, related) run each
+setting both ways: ``gsrl[paper+NEIGH3]`` varies the paper's algorithm, as the paper's panels
+do, and ``gsrl[NEIGH3]`` the default GSRL; ``ablation`` removes one mechanism beyond the paper
+at a time.
 """
 
 from __future__ import annotations
@@ -102,13 +103,21 @@ HARD_BUDGET = ("6 algos x 2 envs x 3 seeds x 50k steps = 1.8M env steps: about 2
                "(measured rates in docs/results/hard_mazes_frontier_vs_her_5seeds)")
 
 _GROUPS = ("NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3")
+_GROUP_BUDGET = ("5 group divisions x 2 methods x 5 seeds x 20k steps = 1M env steps: "
+                 "38-56 min")
 _DISCRETE = ("DISCRETE10", "DISCRETE20", "DISCRETE30")
 _RELATED = ("ALL", "RELATED")
 
 
 def _variants(names: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    labels = tuple(f"gsrl[{n}]" for n in names)
-    return labels, tuple(f"gsrl[{n}]:gsrl.variant={n}" for n in names)
+    """Labels and ``LABEL:key=value`` overrides of one of the paper's ablations, both ways: on
+    the default GSRL (``gsrl[NAME]``), then on the paper's algorithm (``gsrl[paper+NAME]``),
+    each label naming its ``gsrl.method`` and ``gsrl.variant``."""
+    rows = [(f"gsrl[{n}]", "default", n) for n in names]
+    rows += [(f"gsrl[paper+{n}]", "paper", n) for n in names]
+    labels = tuple(label for label, _, _ in rows)
+    return labels, tuple(f"{label}:{kv}" for label, method, n in rows
+                         for kv in (f"gsrl.method={method}", f"gsrl.variant={n}"))
 
 
 # the default method's ablation: one mechanism beyond the paper removed at a time (test-time
@@ -166,24 +175,24 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
     ReproducePreset(
         name="fig6g", what="Fig. 6(g): group division NOGroup, UNCERT2/3/4, NEIGH3",
         envs=("PointMaze-U",), algos=_GROUP_LABELS, algo_sets=_GROUP_SETS, sets=_EVAL,
-        steps=30_000, seeds=3, focus="asymptote",
-        budget="5 variants x 3 seeds x 30k steps = 450k env steps: 17-26 min"),
+        steps=20_000, seeds=5, focus="asymptote",
+        budget=_GROUP_BUDGET),
     ReproducePreset(
         name="table1", what="Table 1: asymptotic success of the group divisions (the fig6g "
                             "runs; the asymptote column)",
         envs=("PointMaze-U",), algos=_GROUP_LABELS, algo_sets=_GROUP_SETS, sets=_EVAL,
-        steps=30_000, seeds=3, out="fig6g", focus="asymptote",
+        steps=20_000, seeds=5, out="fig6g", focus="asymptote",
         budget="the fig6g sweep (shared directory: runs done once serve both)"),
     ReproducePreset(
         name="fig6h", what="Fig. 6(h): discretisation K = 10, 20, 30",
         envs=("PointMaze-U",), algos=_DISCRETE_LABELS, algo_sets=_DISCRETE_SETS, sets=_EVAL,
-        steps=30_000, seeds=5,
-        budget="3 variants x 5 seeds x 30k steps = 450k env steps: 17-26 min"),
+        steps=20_000, seeds=3,
+        budget="3 settings x 2 methods x 3 seeds x 20k steps = 360k env steps: 14-21 min"),
     ReproducePreset(
         name="related", what="Related experience (Eq. 7): ALL (uniform replay) vs RELATED",
         envs=("PointMaze-U",), algos=_RELATED_LABELS, algo_sets=_RELATED_SETS, sets=_EVAL,
-        steps=30_000, seeds=5,
-        budget="2 variants x 5 seeds x 30k steps = 300k env steps: 12-18 min"),
+        steps=20_000, seeds=3,
+        budget="2 settings x 2 methods x 3 seeds x 20k steps = 240k env steps: 9-14 min"),
     ReproducePreset(
         name="hard", what="Hard exploration: far-goal S and M mazes, where HER alone does "
                           "not find the target; the default GSRL, the paper's GSRL, HER and "
@@ -203,11 +212,11 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
                "took 4-6 min each, two at a time; docs/results/ablation_deep_route_mfar)"),
     ReproducePreset(
         name="f5", what="App. F.5: exploration, graph nodes and edges at episodes 10/50/100, "
-                        "GSRL vs HER (its passive graph)",
-        envs=("PointMaze-U",), algos=("gsrl", "her"),
+                        "the default and the paper's GSRL vs HER (its passive graph)",
+        envs=("PointMaze-U",), algos=("gsrl", "gsrl[paper]", "her"),
         sets=("eval_freq=5000", "map_episodes=10,50,100"), steps=20_000, seeds=5,
         full_steps=20_000, focus="exploration",
-        budget="2 algos x 5 seeds x 100 episodes (20k steps) = 200k env steps: 8-12 min",
+        budget="3 algos x 5 seeds x 100 episodes (20k steps) = 300k env steps: 11-18 min",
         notes=("100 training episodes of 200 steps are 20k env steps; the snapshot of "
                "episode 100 is taken at the run's last step",)),
 )}

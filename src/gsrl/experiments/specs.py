@@ -24,7 +24,7 @@ from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from gsrl.config import ALGOS, MAX_SEED, VARIANTS, ConfigError
+from gsrl.config import ALGOS, MAX_SEED, VARIANT_METHOD, VARIANTS, ConfigError
 
 _LABEL = re.compile(r"^(?P<name>[A-Za-z0-9_-]+)(?:\[(?P<tag>[A-Za-z0-9_.=+-]+)\])?$")
 
@@ -126,16 +126,28 @@ def base_algo(label: str) -> str:
 
 
 def label_variant(label: str) -> tuple[str, ...]:
-    """``("gsrl.variant=TAG",)`` for a ``gsrl[TAG]`` label whose tag names a GSRL variant
-    (:data:`gsrl.config.VARIANTS`), else ``()``.
+    """The GSRL keys a ``gsrl[TAG]`` label names: ``TAG`` a variant
+    (:data:`gsrl.config.VARIANTS`) gives ``gsrl.variant=TAG``; ``METHOD+VARIANT`` (``paper`` or
+    ``default``, then a variant) gives ``gsrl.method=METHOD`` and ``gsrl.variant=VARIANT``, so
+    ``gsrl[paper+NEIGH3]`` is the paper's algorithm with NEIGH3's groups. Any other label gives
+    ``()`` (its keys come from ``--set-algo``).
 
     >>> label_variant("gsrl[paper]"), label_variant("gsrl[fast]"), label_variant("her[paper]")
     (('gsrl.variant=paper',), (), ())
+    >>> label_variant("gsrl[paper+NEIGH3]")
+    ('gsrl.method=paper', 'gsrl.variant=NEIGH3')
     """
     match = _LABEL.match(label)
-    if match is None or match.group("name") != "gsrl" or match.group("tag") not in VARIANTS:
+    if match is None or match.group("name") != "gsrl" or match.group("tag") is None:
         return ()
-    return (f"gsrl.variant={match.group('tag')}",)
+    tag = match.group("tag")
+    if tag in VARIANTS:
+        return (f"gsrl.variant={tag}",)
+    method, plus, variant = tag.partition("+")
+    if plus and method in ("paper", "default") and variant in VARIANTS \
+            and variant not in VARIANT_METHOD:
+        return (f"gsrl.method={method}", f"gsrl.variant={variant}")
+    return ()
 
 
 def parse_algo_sets(items: Sequence[str], labels: Sequence[str]) -> dict[str, list[str]]:
