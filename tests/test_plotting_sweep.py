@@ -122,3 +122,30 @@ def test_runs_without_evaluation_are_named_not_drawn(tmp_path: Path,
     for run in ("PointMaze-U__gsrl__1", "PointMaze-U__gsrl__0"):
         (root / "runs" / run / "summary.json").unlink()
     assert plot_learning_curves(tmp_path / "sweep").is_file()  # only the unevaluated her left
+
+
+def test_settings_on_two_methods_get_a_panel_per_method(tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The ablation presets' sweeps (``gsrl[X]`` on the default, ``gsrl[paper+X]`` on the
+    paper's algorithm): one panel per method, a setting in the same colour in both."""
+    root = tmp_path / "sweep"
+    labels = ["gsrl[NOGroup]", "gsrl[NEIGH3]", "gsrl[paper+NOGroup]", "gsrl[paper+NEIGH3]"]
+    for i, algo in enumerate(labels):
+        for seed in range(2):
+            fake_run(root, "PointMaze-U", algo, seed, [0.1 * i, 0.2 * i + 0.1 * seed])
+    (root / "sweep.json").write_text(json.dumps({"envs": ["PointMaze-U"], "algos": labels}))
+    figures = []
+    close = plotting.plt.close
+    monkeypatch.setattr(plotting.plt, "close", lambda fig: (figures.append(fig), close(fig)))
+    assert_real_picture(plot_learning_curves(root), min_colours=10)
+    axes = [ax for ax in figures[0].axes if ax.get_visible()]
+    assert [ax.get_title() for ax in axes] == ["PointMaze-U: the default GSRL",
+                                               "PointMaze-U: the paper's GSRL"]
+    drawn = [{line.get_label().split(" (")[0]: line.get_color() for line in ax.get_lines()
+              if not line.get_label().startswith("_")} for ax in axes]
+    assert list(drawn[0]) == labels[:2] and list(drawn[1]) == labels[2:]
+    assert drawn[0]["gsrl[NEIGH3]"] == drawn[1]["gsrl[paper+NEIGH3]"]
+    assert drawn[0]["gsrl[NOGroup]"] != drawn[0]["gsrl[NEIGH3]"]
+    # the asymptote line of gsrl[paper+NEIGH3]: the mean over seeds of its evaluations
+    dashed = [line for line in axes[1].get_lines() if line.get_linestyle() == "--"]
+    assert dashed[1].get_ydata()[0] == pytest.approx(np.mean([(0.3 + 0.6) / 2, (0.3 + 0.7) / 2]))

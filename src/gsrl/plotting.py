@@ -17,6 +17,7 @@ imports neither SB3, torch nor any agent code.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -139,12 +140,45 @@ def _sweep_runs(sweep_dir: Path) -> tuple[Any, list[str], list[str]]:
 
 # ------------------------------------------------------------------------------ Fig. 6
 
+_METHOD_TAG = re.compile(r"^(?P<name>[^\[]+)\[(?P<method>[^+\]]+)\+(?P<rest>[^\]]+)\]$")
+
+
+def curve_panel(label: str) -> tuple[str, str]:
+    """Which panel of a sweep that runs settings on two methods draws ``label``, and the
+    setting it stands for (which keeps its colour in every panel).
+
+    ``gsrl[paper+X]`` is setting ``gsrl[X]`` on the paper's algorithm; the policy-alone
+    evaluation of a planning label is the label on its own panel.
+
+    >>> curve_panel("gsrl[paper+NEIGH3]"), curve_panel("gsrl[NEIGH3] (policy alone)")
+    (('paper', 'gsrl[NEIGH3]'), ('policy alone', 'gsrl[NEIGH3]'))
+    >>> curve_panel("her")
+    ('', 'her')
+    """
+    alone = label.endswith(POLICY_SUFFIX)
+    base = label[:-len(POLICY_SUFFIX)] if alone else label
+    match = _METHOD_TAG.match(base)
+    if match is not None:
+        base = f"{match.group('name')}[{match.group('rest')}]"
+        return (match.group("method") + (" policy alone" if alone else "")), base
+    return ("policy alone" if alone else ""), base
+
+
+_PANEL_TITLES = {"": "the default GSRL", "policy alone": "the default GSRL, its policy alone",
+                 "paper": "the paper's GSRL"}
+
+
 def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = None) -> Path:
     """Fig. 6 style: evaluation success vs env steps per env panel; per algorithm the mean
     over seeds (solid), ±1 std (shaded, clipped to [0, 1]) and the asymptotic success
     (dashed: mean over seeds of each seed's last evaluations). Finished runs that logged no
     evaluation (a budget below ``eval_freq``) are left out of the curves and named in the
     panel's top-left corner.
+
+    A sweep that runs its settings on two methods (``gsrl[X]`` and ``gsrl[paper+X]``, the
+    paper's ablation presets) gets a panel per env and method, the policy-alone evaluation of
+    planning runs a panel of its own, and each setting the same colour in every panel
+    (:func:`curve_panel`), so a panel reads like the paper's.
 
     :param sweep_dir: a sweep directory (``DIR/runs/*/progress.csv``)
     :param out_png: default ``DIR/plots/learning_curves.png``
@@ -153,14 +187,25 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
     root = Path(sweep_dir)
     out = Path(out_png) if out_png is not None else root / "plots" / "learning_curves.png"
     done, envs, algos = _sweep_runs(root)
-    colours = algo_colours(algos)
-    fig, axes = _panel_grid(max(len(envs), 1))
+    split = any(curve_panel(a)[0] not in ("", "policy alone") for a in algos)
+    if split:
+        groups = list(dict.fromkeys(curve_panel(a)[0] for a in algos))
+        settings = list(dict.fromkeys(curve_panel(a)[1] for a in algos))
+        by_setting = algo_colours(settings)
+        colours = {a: by_setting[curve_panel(a)[1]] for a in algos}
+    else:
+        groups = [""]
+        colours = algo_colours(algos)
+    panels = [(env, group) for env in envs for group in groups]
+    fig, axes = _panel_grid(max(len(panels), 1))
     if not envs:
         _no_data(axes[0], "no finished runs")
-    for ax, env in zip(axes, envs, strict=False):
+    for ax, (env, group) in zip(axes, panels, strict=False):
         drawn = False
         unevaluated: list[str] = []
         for algo in algos:
+            if split and curve_panel(algo)[0] != group:
+                continue
             runs = done[(done["env"] == env) & (done["algo"] == algo)]
             key = POLICY_EVAL_KEY if algo.endswith(POLICY_SUFFIX) else EVAL_KEY
             curves = [read_eval_curve(path, key) for path in (
@@ -188,7 +233,8 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
         if unevaluated:
             ax.text(0.02, 0.97, "runs without evaluation, not drawn:\n" + "\n".join(unevaluated),
                     ha="left", va="top", transform=ax.transAxes, fontsize=7.5, color="0.35")
-        ax.set_title(env)
+        ax.set_title(f"{env}: {_PANEL_TITLES.get(group, group)}" if split else env,
+                     fontsize=10)
         ax.set_xlabel("env steps")
         ax.set_ylabel("evaluation success rate")
         ax.set_ylim(-0.03, 1.03)
