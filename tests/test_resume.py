@@ -153,6 +153,22 @@ def test_a_finished_run_can_be_extended(runs: Any, tmp_path: Path) -> None:
     assert steps == sorted(steps) and steps[-1] == STEPS + 400
 
 
+
+def test_a_resume_that_does_not_fit_leaves_the_run_as_it_was(runs: Any, tmp_path: Path) -> None:
+    """A checkpoint that does not fit the config given (other network sizes) is refused with
+    one line, and the run's config.yaml, progress.csv and checkpoints are left byte for byte:
+    nothing is written before the checkpoint is restored."""
+    crashed = tmp_path / "crashed"
+    crash_after_first_checkpoint(runs("gsrl", "GridMaze-U"), crashed)
+    before = {f.relative_to(crashed): f.read_bytes() for f in crashed.rglob("*") if f.is_file()}
+    with pytest.raises(ConfigError, match="does not fit this run"):
+        train(tiny("gsrl", "GridMaze-U", net_arch=(16, 16)), crashed, echo=False, resume=True)
+    after = {f.relative_to(crashed): f.read_bytes() for f in crashed.rglob("*") if f.is_file()
+             if f.name != "run.lock"}
+    assert after == {k: v for k, v in before.items() if k.name != "run.lock"}
+    train(tiny("gsrl", "GridMaze-U"), crashed, echo=False, resume=True)   # still resumable
+    assert logged_rows(crashed) == logged_rows(runs("gsrl", "GridMaze-U"))
+
 # ---------------------------------------------------------------------------- processes
 TINY_SETS = ["batch_size=32", "net_arch=[32,32]", "gradient_steps=4", "learning_starts=200",
              "eval_freq=400", "eval_episodes=2", "threads=1", "buffer_size=20000"]

@@ -100,6 +100,11 @@ def run_identity(config: TrainConfig) -> dict[str, Any]:
             "seed": config.seed}
 
 
+def _write_config(path: Path, config: TrainConfig) -> None:
+    """``RUN/config.yaml``: the resolved configuration, every key."""
+    (path / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+
+
 def prepare_run_dir(run_dir: str | Path, overwrite: bool = False) -> Path:
     """Create ``run_dir``; refuse an existing non-empty one unless ``overwrite``, which deletes
     the old run's files.
@@ -222,11 +227,8 @@ def _train(config: TrainConfig, run_dir: str | Path, overwrite: bool, echo: bool
         announce()
     if ckpt is None:
         prepare_run_dir(path, overwrite=overwrite)
-    (path / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
-    if ckpt is None:
+        _write_config(path, config)
         model.set_logger(configure(str(path), ["csv", "tensorboard"]))
-    else:
-        model.set_logger(continued_logger(path, int(ckpt.state["csv_rows"]), ckpt.step))
     eval_envs = min(config.eval_envs, config.eval_episodes)
     eval_env = make_eval_env(config, agent, n_envs=eval_envs)
 
@@ -262,6 +264,9 @@ def _train(config: TrainConfig, run_dir: str | Path, overwrite: bool, echo: bool
             raise ConfigError(str(exc)) from None
         finally:
             ckpt.close()
+        # only now that the checkpoint fits: a refused resume leaves the run's files as they were
+        _write_config(path, config)
+        model.set_logger(continued_logger(path, int(ckpt.state["csv_rows"]), ckpt.step))
         if echo:
             print(f"[{config.env} {config.algo} seed {config.seed}] resumed at step "
                   f"{model.num_timesteps} from {ckpt.path}", flush=True)
