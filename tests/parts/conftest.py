@@ -1,6 +1,6 @@
-"""A tiny hand-built map for the parts' tests: a corridor of cells 0 .. 5 (1-D goals, one
-cell per unit) walked once from cell 0, so every cell is on the boundary (|A| = 9) and cell
-``c`` is ``c`` hops from the start."""
+"""Hand-built maps for the parts' tests: a corridor of cells 0 .. 5 (1-D goals, one cell per
+unit) walked once from cell 0, so every cell is on the boundary (|A| = 9) and cell ``c`` is
+``c`` hops from the start; and PointMaze-U-Far's graph after one walk around the U."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import pytest
 
 from gsrl.core.discretiser import UniformDiscretiser
 from gsrl.core.graph import TransitionGraph
+from gsrl.proposers.graph_feed import GraphFeed
 from gsrl.proposers.parts import Choice
 
 PHI = UniformDiscretiser([0.0], [6.0], 6)     # goal x -> cell floor(x)
@@ -39,3 +40,23 @@ def make_choice(corridor: TransitionGraph) -> MakeChoice:
                       np.asarray(group, dtype=np.int64), s_last, 0, np.array([target]))
 
     return make
+
+
+@pytest.fixture
+def u_far_feed() -> Callable[[np.ndarray], GraphFeed]:
+    """``u_far_feed(start)``: a graph feed on PointMaze-U-Far's 15 x 15 cells that recorded one
+    walk around the U from ``start``: along y = 2.5, up x = 12.5, back along y = 12.5 (the
+    far end, next to the target)."""
+
+    def walked(start: np.ndarray) -> GraphFeed:
+        feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
+                         TransitionGraph("continuous", max_degree=9), discrete_actions=False)
+        route = [start] + [np.array([x + 0.5, 2.5]) for x in range(int(start[0]) + 1, 13)] \
+            + [np.array([12.5, y + 0.5]) for y in range(3, 13)] \
+            + [np.array([x + 0.5, 12.5]) for x in range(11, 1, -1)]
+        feed.start_episode({"observation": route[0], "achieved_goal": route[0]})
+        for p in route[1:]:
+            feed.step(np.zeros(2), {"observation": p, "achieved_goal": p})
+        return feed
+
+    return walked

@@ -3,12 +3,12 @@ wrapper."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
 from gsrl.config import build_config
-from gsrl.core.discretiser import UniformDiscretiser
-from gsrl.core.graph import TransitionGraph
 from gsrl.envs.presets import make_env
 from gsrl.proposers.graph_feed import GraphFeed
 from gsrl.proposers.parts import build_parts, parts_eval_wrapper
@@ -16,17 +16,11 @@ from gsrl.proposers.parts.eval_waypoints import EvalWaypoints
 from gsrl.sb3.wrappers import WaypointWrapper
 
 
-def test_the_evaluation_env_sees_waypoints_towards_the_real_target() -> None:
-    feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
-                     TransitionGraph("continuous", max_degree=9), discrete_actions=False)
+def test_the_evaluation_env_sees_waypoints_towards_the_real_target(
+        u_far_feed: Callable[[np.ndarray], GraphFeed]) -> None:
     first = make_env("PointMaze-U-Far").reset(seed=0)[0]
     start, target = first["achieved_goal"].astype(np.float64), first["desired_goal"]
-    route = [start] + [np.array([x + 0.5, 2.5]) for x in range(int(start[0]) + 1, 13)] \
-        + [np.array([12.5, y + 0.5]) for y in range(3, 13)] \
-        + [np.array([x + 0.5, 12.5]) for x in range(11, 1, -1)]
-    feed.start_episode({"observation": route[0], "achieved_goal": route[0]})
-    for p in route[1:]:
-        feed.step(np.zeros(2), {"observation": p, "achieved_goal": p})
+    feed = u_far_feed(start)
     wrap = parts_eval_wrapper([EvalWaypoints(4, patience=3)], feed)
     assert wrap is not None
     env = wrap(make_env("PointMaze-U-Far"))

@@ -3,11 +3,11 @@ behaviour-goal wrapper through its public API (pursues_target, add_report)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
-from gsrl.core.discretiser import UniformDiscretiser
-from gsrl.core.graph import TransitionGraph
 from gsrl.envs.presets import make_env
 from gsrl.proposers.base import GoalProposer
 from gsrl.proposers.graph_feed import GraphFeed
@@ -24,32 +24,21 @@ class _Fixed(GoalProposer):
         return self.goal.astype(observation["desired_goal"].dtype)
 
 
-def _u_walk(feed: GraphFeed, start: np.ndarray) -> None:
-    """A recorded walk around the U: along y = 2.5, up x = 12.5, back along y = 12.5."""
-    route = [start] + [np.array([x + 0.5, 2.5]) for x in range(int(start[0]) + 1, 13)] \
-        + [np.array([12.5, y + 0.5]) for y in range(3, 13)] \
-        + [np.array([x + 0.5, 12.5]) for x in range(11, 1, -1)]
-    feed.start_episode({"observation": route[0], "achieved_goal": route[0]})
-    for p in route[1:]:
-        feed.step(np.zeros(2), {"observation": p, "achieved_goal": p})
-
-
-def _stack(goal: np.ndarray, steps: int, to_target: bool = True
-           ) -> tuple[WaypointWrapper, BehaviourGoalWrapper, GraphFeed]:
-    feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
-                     TransitionGraph("continuous", max_degree=9), discrete_actions=False)
+def _stack(u_far_feed: Callable[[np.ndarray], GraphFeed], goal: np.ndarray, steps: int,
+           to_target: bool = True) -> tuple[WaypointWrapper, BehaviourGoalWrapper, GraphFeed]:
     base = make_env("PointMaze-U-Far", max_episode_steps=steps)
-    _u_walk(feed, base.reset(seed=0)[0]["achieved_goal"].astype(np.float64))
+    feed = u_far_feed(base.reset(seed=0)[0]["achieved_goal"].astype(np.float64))
     behaviour = BehaviourGoalWrapper(base, _Fixed(goal), feed)
     env = Waypoints(4, to_target=to_target).wrap_train(behaviour, behaviour)
     assert isinstance(env, WaypointWrapper) and env.behaviour is behaviour
     return env, behaviour, feed
 
 
-def test_the_episodes_goal_report_counts_the_waypoint_steps() -> None:
+def test_the_episodes_goal_report_counts_the_waypoint_steps(
+        u_far_feed: Callable[[np.ndarray], GraphFeed]) -> None:
     """Standing still 12 steps with a far goal (the U's far end, next to the target): every
     step acts for the first waypoint."""
-    env, behaviour, _ = _stack(np.array([3.5, 12.5]), steps=12)
+    env, behaviour, _ = _stack(u_far_feed, np.array([3.5, 12.5]), steps=12)
     env.reset(seed=0)
     assert env.route.aim is not None and not behaviour.pursues_target
     done, steps = False, 0
@@ -60,9 +49,10 @@ def test_the_episodes_goal_report_counts_the_waypoint_steps() -> None:
     assert set(info["goal_report"]) >= {"goal/is_s_last", "goal/on_boundary"}
 
 
-def test_an_episode_pursuing_the_target_gets_none_with_to_target_false() -> None:
+def test_an_episode_pursuing_the_target_gets_none_with_to_target_false(
+        u_far_feed: Callable[[np.ndarray], GraphFeed]) -> None:
     target = make_env("PointMaze-U-Far").reset(seed=0)[0]["desired_goal"].astype(np.float64)
-    env, behaviour, _ = _stack(target, steps=5, to_target=False)
+    env, behaviour, _ = _stack(u_far_feed, target, steps=5, to_target=False)
     obs, _ = env.reset(seed=0)
     assert behaviour.pursues_target and env.route.aim is None
     np.testing.assert_allclose(obs["desired_goal"], target, atol=1e-6)
