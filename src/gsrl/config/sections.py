@@ -214,6 +214,10 @@ class TrainConfig:
         "benchmark; achieved and desired goals share one statistic); empty = the env's recipe: on "
         "for the MuJoCo tasks and other envs, off for the built-in point and grid mazes, where it "
         "measured slower (docs/results/backbone_ufar)")
+    input_scale: Literal["none", "bounds"] = key("none", help=
+        "what the networks see of observations and goals: none (raw values) or bounds (every "
+        "dimension with finite env bounds mapped to [-1, 1] by a fixed affine map, so mazes of "
+        "every size look alike; not with normalize)")
     normalize_clip: float = key(5.0, gt=0.0, help=
         "normalised inputs are clipped to +- this (HER benchmark: 5)")
     target_clip: bool | None = key(None, help=
@@ -280,6 +284,9 @@ class TrainConfig:
         if self.target_update == "phase" and self.backbone in ("sac", "dqn"):
             raise ConfigError(f"target_update=phase needs backbone ddpg or td3 (got "
                               f"{self.backbone}: SB3's own update)")
+        if self.input_scale == "bounds" and self.normalize:
+            raise ConfigError("input_scale=bounds and normalize=true both rescale the networks' "
+                              "inputs; choose one (normalize=false, or input_scale=none)")
         if len(self.goal_low) != len(self.goal_high):
             raise ConfigError(f"goal_low={list(self.goal_low)} and goal_high="
                               f"{list(self.goal_high)} need the same number of values")

@@ -25,6 +25,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from gsrl.config import ConfigError, TrainConfig
 from gsrl.proposers.base import ValueFunction
+from gsrl.sb3.extractors import BoundsScaledExtractor
 from gsrl.sb3.her_update import HERUpdateMixin, return_bounds
 from gsrl.sb3.policies import DQNGoalPolicy, SACGoalPolicy, TD3GoalPolicy
 
@@ -196,7 +197,9 @@ def make_model(config: TrainConfig, env: VecEnv,
         replay_buffer_class=replay_buffer_class,
         replay_buffer_kwargs=buffer_kwargs,
         policy_kwargs={"net_arch": list(config.net_arch), "activation_fn": th.nn.ReLU,
-                       "optimizer_kwargs": {"fused": True}},
+                       "optimizer_kwargs": {"fused": True},
+                       **({"features_extractor_class": BoundsScaledExtractor}
+                          if config.input_scale == "bounds" else {})},
         seed=config.seed,
         device=config.device,
         verbose=0,
