@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -122,3 +123,60 @@ def test_a_run_logs_the_trap_keys_and_the_map_holds_recent_goals(tmp_path: Path,
     assert snap["recent_goals"].shape == (11, 2)   # episodes 1..11, at most 20
     np.testing.assert_allclose(snap["recent_goals"][-1], snap["behaviour_goal"])
     assert plot_map(tmp_path / "run" / "maps" / "episode_00010.npz").is_file()
+
+
+def test_the_route_to_a_mapped_target_by_hand() -> None:
+    feed = _feed()
+    feed.start_episode(_obs(0.5, 0.5))
+    for x, y in ((1.5, 0.5), (2.5, 0.5), (2.5, 1.5), (2.5, 2.5)):
+        feed.step(None, _obs(x, y))
+    feed.start_episode(_obs(0.5, 0.5))
+    obs, ag = feed.route_to(np.array([2.2, 2.9]))           # the cell of (2.5, 2.5)
+    np.testing.assert_allclose(ag, [[0.5, 0.5], [1.5, 0.5], [2.5, 0.5], [2.5, 1.5],
+                                    [2.5, 2.5]])
+    np.testing.assert_allclose(obs, ag)
+    assert feed.route_to(np.array([0.5, 3.5])) is None       # not on the map
+
+
+class _Logger:
+    def __init__(self) -> None:
+        self.means: dict[str, list[float]] = {}
+
+    def record_mean(self, key: str, value: float) -> None:
+        self.means.setdefault(key, []).append(float(value))
+
+    def record(self, key: str, value: float, exclude: object = None) -> None:
+        pass
+
+
+def test_the_episode_stats_log_the_route_and_the_pursued_target() -> None:
+    """At an episode's end: the critic's values along the route to the episode's target
+    (here a critic that counts cells to the target: value_rise 1), and the target success of
+    episodes whose behaviour goal was the target."""
+    from gsrl.sb3.callbacks import EpisodeStatsCallback
+
+    feed = _feed()
+    feed.start_episode(_obs(0.5, 0.5))
+    for x in (1.5, 2.5, 3.5):
+        feed.step(None, _obs(x, 0.5))
+    feed.start_episode(_obs(0.5, 0.5))
+    seen: list[np.ndarray] = []
+
+    def values(o: np.ndarray, ag: np.ndarray, g: np.ndarray) -> np.ndarray:
+        seen.append(g)
+        return -np.abs(g - ag).sum(axis=1)
+
+    cb = EpisodeStatsCallback(feed, values=values, gamma=0.5)
+    logger = _Logger()
+    cb.model = SimpleNamespace(logger=logger)   # type: ignore[assignment]  # what SB3 reads
+    target = np.array([3.5, 0.5])
+    done = {"target_goal": target, "pursued_target": True, "target_success": 1.0}
+    other = {"target_goal": target, "pursued_target": False, "target_success": 0.0}
+    cb.locals = {"dones": np.array([True, True]), "infos": [done, other]}
+    cb._on_step()
+    assert logger.means["rollout/pursued_target_success"] == [1.0]
+    assert logger.means["rollout/target_success"] == [1.0, 0.0]
+    assert logger.means["route/hops"] == [3.0, 3.0]
+    assert logger.means["route/value_rise"] == [1.0, 1.0]
+    assert logger.means["route/value_start"] == [-3.0, -3.0]
+    np.testing.assert_allclose(seen[0], np.repeat(target[None], 4, axis=0))

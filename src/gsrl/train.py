@@ -53,6 +53,7 @@ from gsrl.run_dirs import check_env_id, check_run_dir
 from gsrl.run_files import RunWriteError, stopped_by_write, write_text_file
 from gsrl.run_lock import RunLockSlot
 from gsrl.run_state import RunCheckpointer, finishes_run, restore_run, signal_name
+from gsrl.sb3.agents import value_function
 from gsrl.sb3.callbacks import (
     EVAL_STREAM,
     EpisodeStatsCallback,
@@ -241,7 +242,9 @@ def _train(config: TrainConfig, run_dir: str | Path, overwrite: bool, echo: bool
     eval_cb = EvalCallback(eval_env, n_eval_episodes=config.eval_episodes,
                            eval_freq=config.eval_freq, log_path=str(path),
                            deterministic=True, callback_after_eval=reporter, verbose=0)
-    stats_cb = EpisodeStatsCallback(agent.feed, agent.proposer)
+    stats_cb = EpisodeStatsCallback(agent.feed, agent.proposer,
+                                    values=value_function(model, agent.reward_levels),
+                                    gamma=config.gamma)
     maps_cb = MapSnapshotCallback(agent.feed, agent.proposer, path, config.map_episodes,
                                   config.env)
     named: dict[str, BaseCallback] = {"eval": eval_cb, "reporter": reporter, "stats": stats_cb,

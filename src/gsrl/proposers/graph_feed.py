@@ -83,6 +83,23 @@ class GraphFeed:
         return {"graph/nodes": float(g.n_nodes), "graph/edges": float(g.n_edges),
                 "graph/boundary": float(g.n_boundary), "graph/new_nodes": float(self.new_nodes)}
 
+    def route_to(self, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The map's shortest route from the current episode's start cell to ``goal``'s cell
+        (BFS along recorded transitions), as the cells' representative observations and
+        achieved goals, for one batched value query.
+
+        :return: ``(obs (n + 1, obs_dim), ag (n + 1, goal_dim))`` for the route's ``n`` hops,
+            or ``None``: no episode started, the goal's cell is not reachable on the map, or a
+            cell of the route has no representative
+        """
+        if self.start_cell is None:
+            return None
+        cell = int(self.discretiser(np.asarray(goal, dtype=np.float64).reshape(-1)))
+        path = self.graph.shortest_path(self.start_cell, cell)
+        if path is None or not np.all(self.graph.has_representative(path)):
+            return None
+        return self.graph.representatives(path)
+
     def goal_report(self, behaviour_goal: np.ndarray, target_goal: np.ndarray
                     ) -> dict[str, float]:
         """Where a just-chosen behaviour goal lies on the map (called at the episode's reset,

@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
-from gsrl.proposers.base import GoalProposer
+from gsrl.core.route_values import route_value_report
+from gsrl.proposers.base import GoalProposer, ValueFunction
 from gsrl.proposers.graph_feed import GraphFeed
 
 EVAL_STREAM = 1
@@ -52,20 +53,31 @@ class EpisodeStatsCallback(BaseCallback):
     - ``graph/nodes``, ``graph/edges``, ``graph/boundary`` from the graph feed (App. F.5);
     - the proposer's per-episode figures (GSRL: ``goal/group``, ``goal/selector_hit``,
       ``goal/selector_loss``, ...);
-    - ``related/episodes``: episodes related to the last update phase's anchors (GSRL).
+    - ``related/episodes``: episodes related to the last update phase's anchors (GSRL);
+    - ``rollout/pursued_target_success``: real-target success of the episodes whose behaviour
+      goal was the real target (every HER episode; GSRL's ``gsrl.target_share`` episodes);
+    - with ``values``: ``route/hops``, ``route/value_start``, ``route/value_bound``,
+      ``route/value_rise``: the critic's value of the episode's real target along the map's
+      shortest route to it from the start cell (that of the episode the VecEnv has just
+      reset), when the target's cell is on the map (:mod:`gsrl.core.route_values`).
 
     Reads the infos written by :class:`gsrl.sb3.wrappers.BehaviourGoalWrapper`.
 
     :param feed: the run's graph feed (``None``: no graph statistics)
     :param proposer: the run's goal proposer (its ``stats`` dict is logged, if any)
+    :param values: the critic's value function (:func:`gsrl.sb3.agents.value_function`);
+        ``None``: no ``route/`` figures
+    :param gamma: the discount, for ``route/value_bound``
     """
 
-    def __init__(self, feed: GraphFeed | None = None, proposer: GoalProposer | None = None
-                 ) -> None:
+    def __init__(self, feed: GraphFeed | None = None, proposer: GoalProposer | None = None,
+                 values: ValueFunction | None = None, gamma: float = 0.98) -> None:
         super().__init__()
         self.episodes = 0
         self.feed = feed
         self.proposer = proposer
+        self.values = values
+        self.gamma = float(gamma)
 
     def _on_step(self) -> bool:
         dones = self.locals["dones"]
@@ -82,8 +94,12 @@ class EpisodeStatsCallback(BaseCallback):
             for key, value in info.get("goal_report", {}).items():
                 if np.isfinite(value):   # a mean over the goals it is known for
                     self.logger.record_mean(key, value)
-            self.logger.record_mean("rollout/target_success",
-                                    float(info.get("target_success", info.get("is_success", 0.0))))
+            target_success = float(info.get("target_success", info.get("is_success", 0.0)))
+            self.logger.record_mean("rollout/target_success", target_success)
+            if info.get("pursued_target"):
+                self.logger.record_mean("rollout/pursued_target_success", target_success)
+            if self.values is not None and self.feed is not None and "target_goal" in info:
+                self._record_route(np.asarray(info["target_goal"], dtype=np.float64))
             if "behaviour_goal" in info and "target_goal" in info:
                 d = float(np.linalg.norm(np.asarray(info["behaviour_goal"])
                                          - np.asarray(info["target_goal"])))
@@ -102,6 +118,18 @@ class EpisodeStatsCallback(BaseCallback):
             if related is not None:
                 self.logger.record_mean("related/episodes", float(related))
         return True
+
+
+    def _record_route(self, target: np.ndarray) -> None:
+        assert self.feed is not None and self.values is not None
+        route = self.feed.route_to(target)
+        if route is None:
+            return
+        obs, ag = route
+        values = self.values(obs, ag, np.repeat(target.reshape(1, -1), len(ag), axis=0))
+        if np.all(np.isfinite(values)):
+            for key, value in route_value_report(values, self.gamma).items():
+                self.logger.record_mean(key, value)
 
 
 class EvalReporter(BaseCallback):
