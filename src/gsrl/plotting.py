@@ -30,6 +30,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
 from matplotlib.patches import Rectangle
+from matplotlib.ticker import FuncFormatter
 from mpl_toolkits.axes_grid1 import make_axes_locatable
 
 from gsrl.summary import (
@@ -164,6 +165,13 @@ def curve_panel(label: str) -> tuple[str, str]:
     return ("policy alone" if alone else ""), base
 
 
+def _steps_label(x: float, _pos: Any = None) -> str:
+    """Tick label of an env-step axis: ``2500`` -> ``2.5k``, ``1e6`` -> ``1M``."""
+    if abs(x) >= 1e6:
+        return f"{x / 1e6:g}M"
+    return f"{x / 1e3:g}k" if abs(x) >= 1e3 else f"{x:g}"
+
+
 _PANEL_TITLES = {"": "the default GSRL", "policy alone": "the default GSRL, its policy alone",
                  "paper": "the paper's GSRL"}
 
@@ -188,11 +196,13 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
     out = Path(out_png) if out_png is not None else root / "plots" / "learning_curves.png"
     done, envs, algos = _sweep_runs(root)
     split = any(curve_panel(a)[0] not in ("", "policy alone") for a in algos)
-    if split:
-        groups = list(dict.fromkeys(curve_panel(a)[0] for a in algos))
+    if split:   # the default's panel, its policy alone, then the other methods'
+        groups = sorted(dict.fromkeys(curve_panel(a)[0] for a in algos),
+                        key=lambda g: (g not in ("", "policy alone"), g != ""))
         settings = list(dict.fromkeys(curve_panel(a)[1] for a in algos))
         by_setting = algo_colours(settings)
         colours = {a: by_setting[curve_panel(a)[1]] for a in algos}
+        algos = sorted(algos, key=lambda a: settings.index(curve_panel(a)[1]))
     else:
         groups = [""]
         colours = algo_colours(algos)
@@ -228,7 +238,7 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
         if not drawn:
             _no_data(ax, "no evaluations logged")
         else:
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8,
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, fontsize=8,
                       frameon=False)
         if unevaluated:
             ax.text(0.02, 0.97, "runs without evaluation, not drawn:\n" + "\n".join(unevaluated),
@@ -236,6 +246,7 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
         ax.set_title(f"{env}: {_PANEL_TITLES.get(group, group)}" if split else env,
                      fontsize=10)
         ax.set_xlabel("env steps")
+        ax.xaxis.set_major_formatter(FuncFormatter(_steps_label))
         ax.set_ylabel("evaluation success rate")
         ax.set_ylim(-0.03, 1.03)
         ax.grid(alpha=0.3)
