@@ -1,10 +1,12 @@
 """The paper's experiments as data: ``gsrl reproduce NAME`` runs one of :data:`REPRODUCE`.
 
 Each preset is a sweep (envs x algorithm labels x seeds) with its own overrides. The default
-budgets are sized so a preset finishes in under an hour on a 2-core machine with 2 local
-workers: measured there, a run costs 4.5 ms per env step with the machine to itself and about
-7 ms when it is shared (2 workers, one torch thread each, default networks), which gives the
-ranges in each preset's ``budget`` line; ``--full`` uses
+budgets are sized so a preset finishes in one sitting on a 2-core machine with 2 local workers
+(one torch thread each), from the rates measured there: on PointMaze-U with an evaluation
+every 2500 steps, a run of the default GSRL cost 13-23 ms per env step and one of the paper's
+12 ms (docs/results/paper_group_division_5seeds; the 10 evaluation episodes of 500 steps, twice
+for a planning run, are much of it), so a 20k-step run takes 4-7 min, two at a time, which
+gives the times in each preset's ``budget`` line; ``--full`` uses
 :attr:`ReproducePreset.full_steps`, 10 seeds and 100 evaluation episodes per point (App. F.2:
 "estimated by 10^2 samples"). The paper does not state the x-axis budgets of Fig. 6 in its
 text; the full budgets are ours (100k env steps on the U-maze, more for the larger mazes, 1M on
@@ -103,8 +105,8 @@ HARD_BUDGET = ("6 algos x 2 envs x 3 seeds x 50k steps = 1.8M env steps: about 2
                "(measured rates in docs/results/hard_mazes_frontier_vs_her_5seeds)")
 
 _GROUPS = ("NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3")
-_GROUP_BUDGET = ("5 group divisions x 2 methods x 5 seeds x 20k steps = 1M env steps: "
-                 "38-56 min")
+_GROUP_BUDGET = ("5 group divisions x 2 methods x 5 seeds x 20k steps = 1M env steps: about "
+                 "2 h (measured: docs/results/paper_group_division_5seeds)")
 _DISCRETE = ("DISCRETE10", "DISCRETE20", "DISCRETE30")
 _RELATED = ("ALL", "RELATED")
 
@@ -157,8 +159,8 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         name="fig6a", what="Fig. 6(a): Maze (PointMaze-U), GSRL vs the baselines",
         envs=("PointMaze-U",), algos=(*_BASELINES, "gsrl[paper]"), sets=_EVAL,
         steps=30_000, seeds=3,
-        budget="6 algos x 3 seeds x 30k steps = 540k env steps: 20-32 min (5 algos took 34 "
-               "min while the machine was shared)"),
+        budget="6 algos x 3 seeds x 30k steps = 540k env steps: about 1-1.5 h (estimated from "
+               "GSRL's rates)"),
     _robotic("fig6b", "Fig. 6(b): AntMaze (AntMaze-U), GSRL vs the baselines", "AntMaze-U",
              _ANT_BUDGET, _ANT_FULL, _ANT_NOTE),
     _robotic("fig6c", "Fig. 6(c): FetchPush, GSRL vs the baselines", "FetchPush",
@@ -169,7 +171,7 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         name="fig6e", what="Fig. 6(e): maze sizes SMALL / MEDIUM / LARGE, GSRL vs HER",
         envs=("PointMaze-S", "PointMaze-M", "PointMaze-L"), algos=("gsrl", "gsrl[paper]", "her"),
         sets=_EVAL, steps=30_000, seeds=3, full_steps=200_000,
-        budget="3 envs x 3 algos x 3 seeds x 30k steps = 810k env steps: 30-48 min"),
+        budget="3 envs x 3 algos x 3 seeds x 30k steps = 810k env steps: about 1.5-2.5 h"),
     _robotic("fig6f", "Fig. 6(f): AntMaze with obstacle (AntMaze-U-Obstacle), GSRL vs the "
              "baselines", "AntMaze-U-Obstacle", _ANT_BUDGET, _ANT_FULL, _ANT_NOTE),
     ReproducePreset(
@@ -187,12 +189,12 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         name="fig6h", what="Fig. 6(h): discretisation K = 10, 20, 30",
         envs=("PointMaze-U",), algos=_DISCRETE_LABELS, algo_sets=_DISCRETE_SETS, sets=_EVAL,
         steps=20_000, seeds=3,
-        budget="3 settings x 2 methods x 3 seeds x 20k steps = 360k env steps: 14-21 min"),
+        budget="3 settings x 2 methods x 3 seeds x 20k steps = 360k env steps: about 40-60 min"),
     ReproducePreset(
         name="related", what="Related experience (Eq. 7): ALL (uniform replay) vs RELATED",
         envs=("PointMaze-U",), algos=_RELATED_LABELS, algo_sets=_RELATED_SETS, sets=_EVAL,
         steps=20_000, seeds=3,
-        budget="2 settings x 2 methods x 3 seeds x 20k steps = 240k env steps: 9-14 min"),
+        budget="2 settings x 2 methods x 3 seeds x 20k steps = 240k env steps: about 25-40 min"),
     ReproducePreset(
         name="hard", what="Hard exploration: far-goal S and M mazes, where HER alone does "
                           "not find the target; the default GSRL, the paper's GSRL, HER and "
@@ -216,7 +218,7 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         envs=("PointMaze-U",), algos=("gsrl", "gsrl[paper]", "her"),
         sets=("eval_freq=5000", "map_episodes=10,50,100"), steps=20_000, seeds=5,
         full_steps=20_000, focus="exploration",
-        budget="3 algos x 5 seeds x 100 episodes (20k steps) = 300k env steps: 11-18 min",
+        budget="3 algos x 5 seeds x 100 episodes (20k steps) = 300k env steps: about 25-45 min",
         notes=("100 training episodes of 200 steps are 20k env steps; the snapshot of "
                "episode 100 is taken at the run's last step",)),
 )}
