@@ -101,7 +101,7 @@ CHOICES = {
     "algo": ("her", "gsrl", "cher", "goalgan", "map", "mega"),
     "backbone": ("auto", "ddpg", "td3", "sac", "dqn"),
     "goal_selection_strategy": ("future", "final", "episode"),
-    "target_update": ("step", "phase"),
+    "target_update": ("step", "phase"), "input_scale": ("none", "bounds"),
     "recipe": ("default", "paper"), "gsrl.method": ("default", "paper"),
     "gsrl.variant": ("", "NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3", "DISCRETE10",
                      "DISCRETE20", "DISCRETE30", "ALL", "RELATED", "paper", "deep"),

@@ -37,7 +37,7 @@ import numpy as np
 import torch as th
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
-from stable_baselines3.common.logger import configure
+from stable_baselines3.common.logger import Logger, configure
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
@@ -261,6 +261,8 @@ def _train(config: TrainConfig, run_dir: str | Path, overwrite: bool, echo: bool
                                    meta=run_identity(config), keep=config.checkpoint_keep,
                                    final_window=_episode_steps(env), on_save=on_checkpoint)
     if ckpt is not None:
+        pending = Logger(folder=None, output_formats=[])   # the checkpoint's undumped means
+        model.set_logger(pending)
         try:
             restore_run(ckpt, agent, eval_env, named, checkpointer)
         except CheckpointError as exc:
@@ -269,7 +271,8 @@ def _train(config: TrainConfig, run_dir: str | Path, overwrite: bool, echo: bool
             ckpt.close()
         # only now that the checkpoint fits: a refused resume leaves the run's files as they were
         _write_config(path, config)
-        model.set_logger(continued_logger(path, int(ckpt.state["csv_rows"]), ckpt.step))
+        model.set_logger(continued_logger(path, int(ckpt.state["csv_rows"]), ckpt.step,
+                                          pending=pending))
         if echo:
             print(f"[{config.env} {config.algo} seed {config.seed}] resumed at step "
                   f"{model.num_timesteps} from {ckpt.path}", flush=True)

@@ -95,7 +95,7 @@ def validate(obj: Any, prefix: str = "") -> None:
 def _check_metadata(name: str, value: Any, meta: typing.Mapping[str, Any]) -> None:
     if value is None:
         return
-    if isinstance(value, tuple):
+    if isinstance(value, (tuple, list)):   # a list: a config built in Python
         if meta.get("nonempty") and not value:
             raise ConfigError(f"{name}={list(value)}: need one or more values")
         if meta.get("item_ge") is not None and any(v < meta["item_ge"] for v in value):

@@ -51,8 +51,18 @@ class _PurgingTensorBoardOutputFormat(TensorBoardOutputFormat):
         self._is_closed = False
 
 
-def continued_logger(folder: Path, keep_rows: int, purge_step: int) -> Logger:
-    """The ``csv`` + ``tensorboard`` logger of :func:`gsrl.train.train`, continuing a run."""
+def continued_logger(folder: Path, keep_rows: int, purge_step: int,
+                     pending: Logger | None = None) -> Logger:
+    """The ``csv`` + ``tensorboard`` logger of :func:`gsrl.train.train`, continuing a run.
+
+    :param pending: a logger holding the means accumulated before the checkpoint and not yet
+        dumped (restored into it by :func:`gsrl.run_state.restore_run`); they carry over
+    """
     formats = [ContinuedCSVOutputFormat(str(folder / "progress.csv"), keep_rows),
                _PurgingTensorBoardOutputFormat(str(folder), purge_step)]
-    return Logger(folder=str(folder), output_formats=formats)
+    logger = Logger(folder=str(folder), output_formats=formats)
+    if pending is not None:
+        logger.name_to_value.update(pending.name_to_value)
+        logger.name_to_count.update(pending.name_to_count)
+        logger.name_to_excluded.update(pending.name_to_excluded)
+    return logger
