@@ -238,7 +238,8 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
         if not drawn:
             _no_data(ax, "no evaluations logged")
         else:
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, fontsize=8,
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=1 if split else 2,
+                      fontsize=8,
                       frameon=False)
         if unevaluated:
             ax.text(0.02, 0.97, "runs without evaluation, not drawn:\n" + "\n".join(unevaluated),
