@@ -24,6 +24,7 @@ from gsrl.proposers.parts.reach import HopReach
 from gsrl.proposers.parts.target_share import TargetShare
 from gsrl.sb3.wrappers import BehaviourGoalWrapper
 from gsrl.selector import GroupSelector
+from maze_walks import FixedGoal
 
 TARGET = np.array([14.5, 0.5], dtype=np.float32)
 FAVOURITE = np.array([2.5, 0.5])
@@ -268,15 +269,6 @@ def test_depth_moves_the_goal_from_the_valued_dead_end_to_the_deep_frontier() ->
     assert goal(0.5) == ([2.5, 0.5], 2.0)
 
 
-class _Fixed(GoalProposer):
-    def __init__(self, goal: np.ndarray) -> None:
-        super().__init__()
-        self.goal = goal
-
-    def choose(self, observation):
-        return self.goal.astype(observation["desired_goal"].dtype)
-
-
 def test_the_waypoint_wrapper_shows_the_route_and_rewards_the_waypoint() -> None:
     from gsrl.sb3.wrappers import WaypointWrapper
 
@@ -284,7 +276,7 @@ def test_the_waypoint_wrapper_shows_the_route_and_rewards_the_waypoint() -> None
                      TransitionGraph("continuous", max_degree=9), discrete_actions=False)
     far = np.array([2.5, 12.5])                      # the U's far end, behind the wall
     base = make_env("PointMaze-U-Far")
-    env = WaypointWrapper(BehaviourGoalWrapper(base, _Fixed(far), feed), feed, hops=4)
+    env = WaypointWrapper(BehaviourGoalWrapper(base, FixedGoal(far), feed), feed, hops=4)
     start = base.reset(seed=0)[0]["achieved_goal"].astype(np.float64)
     # a recorded walk around the U: along y = 2.5, up x = 12.5, back along y = 12.5
     route = [start] + [np.array([x + 0.5, 2.5]) for x in range(int(start[0]) + 1, 13)] \
@@ -322,13 +314,13 @@ def test_waypoints_only_on_exploration_episodes_with_to_target_false() -> None:
         + [np.array([x + 0.5, 12.5]) for x in range(11, 1, -1)]
     _walk(feed, [tuple(p) for p in route])
     assert int(feed.discretiser(target)) in feed.graph        # the target is on the map
-    behaviour = BehaviourGoalWrapper(make_env("PointMaze-U-Far"), _Fixed(target), feed)
+    behaviour = BehaviourGoalWrapper(make_env("PointMaze-U-Far"), FixedGoal(target), feed)
     pursue = WaypointWrapper(behaviour, feed, hops=4, to_target=False, behaviour=behaviour)
     obs, _ = pursue.reset(seed=0)
     assert behaviour.pursues_target and pursue.route.aim is None
     np.testing.assert_allclose(obs["desired_goal"], target, rtol=0, atol=1e-6)
     near_target = target + np.array([0.1, 0.0])               # same cell, not the target
-    behaviour = BehaviourGoalWrapper(make_env("PointMaze-U-Far"), _Fixed(near_target), feed)
+    behaviour = BehaviourGoalWrapper(make_env("PointMaze-U-Far"), FixedGoal(near_target), feed)
     explore = WaypointWrapper(behaviour, feed, hops=4, to_target=False, behaviour=behaviour)
     obs, _ = explore.reset(seed=0)
     assert not behaviour.pursues_target and explore.route.aim is not None

@@ -12,6 +12,7 @@ from gsrl.proposers.base import EnvGoalProposer, GoalProposer
 from gsrl.sb3.normalize import GoalVecNormalize, dummy_of
 from gsrl.sb3.wrappers import BehaviourGoalWrapper
 from gsrl.train import build_agent, make_eval_env
+from maze_walks import u_far_walked_feed
 
 
 class FixedGoal(GoalProposer):
@@ -114,25 +115,14 @@ def test_an_outer_wrapper_adds_to_the_goal_report_through_the_public_api() -> No
     """The waypoint wrapper's goal/waypoint_steps joins the episode's goal report by
     BehaviourGoalWrapper.add_report; standing still with a far goal (the U's far end, next to
     the target), every step acts for the first waypoint."""
-    from gsrl.core.discretiser import UniformDiscretiser
-    from gsrl.core.graph import TransitionGraph
-    from gsrl.proposers.graph_feed import GraphFeed
     from gsrl.sb3.wrappers import WaypointWrapper
 
     class Far(GoalProposer):
         def choose(self, observation):
             return np.array([3.5, 12.5], dtype=observation["desired_goal"].dtype)
 
-    feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
-                     TransitionGraph("continuous", max_degree=9), discrete_actions=False)
     base = make_env("PointMaze-U-Far", max_episode_steps=12)
-    start = base.reset(seed=0)[0]["achieved_goal"].astype(np.float64)
-    route = [start] + [np.array([x + 0.5, 2.5]) for x in range(int(start[0]) + 1, 13)] \
-        + [np.array([12.5, y + 0.5]) for y in range(3, 13)] \
-        + [np.array([x + 0.5, 12.5]) for x in range(11, 1, -1)]
-    feed.start_episode({"observation": route[0], "achieved_goal": route[0]})
-    for p in route[1:]:
-        feed.step(np.zeros(2), {"observation": p, "achieved_goal": p})
+    feed = u_far_walked_feed(base.reset(seed=0)[0]["achieved_goal"].astype(np.float64))
     behaviour = BehaviourGoalWrapper(base, Far(), feed)
     env = WaypointWrapper(behaviour, feed, hops=4, behaviour=behaviour)
     env.reset(seed=0)

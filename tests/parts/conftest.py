@@ -13,6 +13,7 @@ from gsrl.core.discretiser import UniformDiscretiser
 from gsrl.core.graph import TransitionGraph
 from gsrl.proposers.graph_feed import GraphFeed
 from gsrl.proposers.parts import Choice
+from maze_walks import u_far_walked_feed
 
 PHI = UniformDiscretiser([0.0], [6.0], 6)     # goal x -> cell floor(x)
 
@@ -48,15 +49,4 @@ def u_far_feed() -> Callable[[np.ndarray], GraphFeed]:
     walk around the U from ``start``: along y = 2.5, up x = 12.5, back along y = 12.5 (the
     far end, next to the target)."""
 
-    def walked(start: np.ndarray) -> GraphFeed:
-        feed = GraphFeed(UniformDiscretiser([0, 0], [15, 15], 15),
-                         TransitionGraph("continuous", max_degree=9), discrete_actions=False)
-        route = [start] + [np.array([x + 0.5, 2.5]) for x in range(int(start[0]) + 1, 13)] \
-            + [np.array([12.5, y + 0.5]) for y in range(3, 13)] \
-            + [np.array([x + 0.5, 12.5]) for x in range(11, 1, -1)]
-        feed.start_episode({"observation": route[0], "achieved_goal": route[0]})
-        for p in route[1:]:
-            feed.step(np.zeros(2), {"observation": p, "achieved_goal": p})
-        return feed
-
-    return walked
+    return u_far_walked_feed

@@ -9,26 +9,17 @@ import numpy as np
 import pytest
 
 from gsrl.envs.presets import make_env
-from gsrl.proposers.base import GoalProposer
 from gsrl.proposers.graph_feed import GraphFeed
 from gsrl.proposers.parts.waypoints import Waypoints
 from gsrl.sb3.wrappers import BehaviourGoalWrapper, WaypointWrapper
-
-
-class _Fixed(GoalProposer):
-    def __init__(self, goal: np.ndarray) -> None:
-        super().__init__()
-        self.goal = goal
-
-    def choose(self, observation):
-        return self.goal.astype(observation["desired_goal"].dtype)
+from maze_walks import FixedGoal
 
 
 def _stack(u_far_feed: Callable[[np.ndarray], GraphFeed], goal: np.ndarray, steps: int,
            to_target: bool = True) -> tuple[WaypointWrapper, BehaviourGoalWrapper, GraphFeed]:
     base = make_env("PointMaze-U-Far", max_episode_steps=steps)
     feed = u_far_feed(base.reset(seed=0)[0]["achieved_goal"].astype(np.float64))
-    behaviour = BehaviourGoalWrapper(base, _Fixed(goal), feed)
+    behaviour = BehaviourGoalWrapper(base, FixedGoal(goal), feed)
     env = Waypoints(4, to_target=to_target).wrap_train(behaviour, behaviour)
     assert isinstance(env, WaypointWrapper) and env.behaviour is behaviour
     return env, behaviour, feed
