@@ -33,14 +33,16 @@ from gsrl.summary import (
 
 def fake_run(sweep: Path, env: str, algo: str, seed: int, rates: Sequence[float],
              eval_every: int = 1000, seconds_per_step: float = 0.002,
-             nodes_per_episode: float = 2.0, finished: bool = True) -> Path:
+             nodes_per_episode: float = 2.0, finished: bool = True,
+             policy_rates: Sequence[float] | None = None) -> Path:
     """A run directory ``sweep/runs/{env}__{algo}__{seed}`` with an evaluation every
-    ``eval_every`` steps at the given success ``rates`` and a graph growing linearly
+    ``eval_every`` steps at the given success ``rates`` (and, with ``policy_rates``, a
+    policy-alone evaluation beside each) and a graph growing linearly
     (``nodes = 1 + nodes_per_episode * episode``, ``edges = 3 * nodes``; 200-step episodes)."""
     run = sweep / "runs" / f"{env}__{algo}__{seed}"
     run.mkdir(parents=True, exist_ok=True)
     keys = ["time/total_timesteps", "eval/success_rate", "rollout/episodes", "graph/nodes",
-            "graph/edges"]
+            "graph/edges"] + (["eval_policy/success_rate"] if policy_rates is not None else [])
     with open(run / "progress.csv", "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(keys)
@@ -49,7 +51,10 @@ def fake_run(sweep: Path, env: str, algo: str, seed: int, rates: Sequence[float]
             for sub in (step - eval_every // 2, step):  # a training row, then an eval row
                 episode = sub // 200
                 nodes = 1 + nodes_per_episode * episode
-                writer.writerow([sub, rate if sub == step else "", episode, nodes, 3 * nodes])
+                alone = [] if policy_rates is None else [
+                    policy_rates[i - 1] if sub == step else ""]
+                writer.writerow([sub, rate if sub == step else "", episode, nodes, 3 * nodes,
+                                 *alone])
     if finished:
         steps = np.arange(1, len(rates) + 1, dtype=float) * eval_every
         total = len(rates) * eval_every

@@ -56,6 +56,15 @@ def sweep(tmp_path: Path) -> Path:
     return root
 
 
+@pytest.fixture
+def figures(monkeypatch: pytest.MonkeyPatch) -> list:
+    """The matplotlib figures plotting closes, kept to inspect their axes."""
+    kept: list = []
+    close = plotting.plt.close
+    monkeypatch.setattr(plotting.plt, "close", lambda fig: (kept.append(fig), close(fig)))
+    return kept
+
+
 def test_mean_std_on_grid_by_hand() -> None:
     grid, mean, std, count = mean_std_on_grid([(np.array([0.0, 2.0]), np.array([0.0, 1.0])),
                                                (np.array([0.0, 1.0]), np.array([1.0, 1.0]))])
@@ -103,17 +112,13 @@ def test_plotting_imports_no_agent_code(sweep: Path) -> None:
     assert p.returncode == 0, p.stderr
 
 
-def test_runs_without_evaluation_are_named_not_drawn(tmp_path: Path,
-                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+def test_runs_without_evaluation_are_named_not_drawn(tmp_path: Path, figures: list) -> None:
     """A finished run that logged no evaluation is left out of the curves and named
     on the panel; a sweep of only such runs still gets its pictures."""
     root = tmp_path / "sweep"
     fake_run(root, "PointMaze-U", "her", 0, [])
     fake_run(root, "PointMaze-U", "gsrl", 0, [])
     fake_run(root, "PointMaze-U", "gsrl", 1, [0.2, 0.6])
-    figures = []
-    close = plotting.plt.close
-    monkeypatch.setattr(plotting.plt, "close", lambda fig: (figures.append(fig), close(fig)))
     assert plot_learning_curves(root).is_file()
     texts = [t.get_text() for ax in figures[0].axes for t in ax.texts]
     assert any("without evaluation" in t and "her (1 of 1)" in t and "gsrl (1 of 2)" in t
@@ -124,8 +129,7 @@ def test_runs_without_evaluation_are_named_not_drawn(tmp_path: Path,
     assert plot_learning_curves(tmp_path / "sweep").is_file()  # only the unevaluated her left
 
 
-def test_settings_on_two_methods_get_a_panel_per_method(tmp_path: Path,
-                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+def test_settings_on_two_methods_get_a_panel_per_method(tmp_path: Path, figures: list) -> None:
     """The ablation presets' sweeps (``gsrl[X]`` on the default, ``gsrl[paper+X]`` on the
     paper's algorithm): one panel per method, a setting in the same colour in both."""
     root = tmp_path / "sweep"
@@ -134,9 +138,6 @@ def test_settings_on_two_methods_get_a_panel_per_method(tmp_path: Path,
         for seed in range(2):
             fake_run(root, "PointMaze-U", algo, seed, [0.1 * i, 0.2 * i + 0.1 * seed])
     (root / "sweep.json").write_text(json.dumps({"envs": ["PointMaze-U"], "algos": labels}))
-    figures = []
-    close = plotting.plt.close
-    monkeypatch.setattr(plotting.plt, "close", lambda fig: (figures.append(fig), close(fig)))
     assert_real_picture(plot_learning_curves(root), min_colours=10)
     axes = [ax for ax in figures[0].axes if ax.get_visible()]
     assert [ax.get_title() for ax in axes] == ["PointMaze-U: the default GSRL",
@@ -149,3 +150,28 @@ def test_settings_on_two_methods_get_a_panel_per_method(tmp_path: Path,
     # the asymptote line of gsrl[paper+NEIGH3]: the mean over seeds of its evaluations
     dashed = [line for line in axes[1].get_lines() if line.get_linestyle() == "--"]
     assert dashed[1].get_ydata()[0] == pytest.approx(np.mean([(0.3 + 0.6) / 2, (0.3 + 0.7) / 2]))
+
+
+def test_planning_methods_get_a_panel_of_every_policy_alone(tmp_path: Path,
+                                                             figures: list) -> None:
+    """Fig. 6(a)'s sweep: GSRL plans at test time, HER does not. One panel draws each method as
+    evaluated (GSRL planning), the other every policy alone (GSRL's policy, HER again), each
+    method in one colour in both."""
+    root = tmp_path / "sweep"
+    for seed in range(2):
+        fake_run(root, "PointMaze-U", "gsrl", seed, [0.5, 1.0], policy_rates=[0.0, 0.4])
+        fake_run(root, "PointMaze-U", "her", seed, [0.2, 0.6])
+    (root / "sweep.json").write_text(json.dumps({"envs": ["PointMaze-U"],
+                                                 "algos": ["gsrl", "her"]}))
+    assert_real_picture(plot_learning_curves(root), min_colours=10)
+    axes = [ax for ax in figures[0].axes if ax.get_visible()]
+    assert [ax.get_title() for ax in axes] == ["PointMaze-U: as each method is evaluated",
+                                               "PointMaze-U: the policies alone"]
+    drawn = [{line.get_label().split(" (n=")[0]: line for line in ax.get_lines()
+              if not line.get_label().startswith("_")} for ax in axes]
+    assert list(drawn[0]) == ["gsrl", "her"]
+    assert list(drawn[1]) == ["gsrl (policy alone)", "her"]
+    assert drawn[0]["gsrl"].get_color() == drawn[1]["gsrl (policy alone)"].get_color()
+    assert drawn[0]["her"].get_color() == drawn[1]["her"].get_color()
+    assert list(drawn[1]["gsrl (policy alone)"].get_ydata()) == [0.0, 0.4]
+    assert list(drawn[0]["gsrl"].get_ydata()) == [0.5, 1.0]

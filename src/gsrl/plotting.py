@@ -176,6 +176,31 @@ _PANEL_TITLES = {"": "the default GSRL", "policy alone": "the default GSRL, its 
                  "paper": "the paper's GSRL"}
 
 
+def evaluation_panels(algos: Sequence[str]) -> list[tuple[str, list[str]]]:
+    """The two panels of a sweep where some methods plan at test time (GSRL's waypoints,
+    MAP's landmarks) and others do not: each method as it is evaluated, then every policy
+    alone (a method that does not plan is its policy alone, so it is drawn in both). A sweep
+    without policy-alone rows gets one panel.
+
+    >>> for title, members in evaluation_panels(["gsrl", "her", "gsrl (policy alone)"]):
+    ...     print(f"{title}: {members}")
+    as each method is evaluated: ['gsrl', 'her']
+    the policies alone: ['gsrl (policy alone)', 'her']
+    >>> evaluation_panels(["her", "cher"])
+    [('', ['her', 'cher'])]
+    """
+    alone = {a[:-len(POLICY_SUFFIX)] for a in algos if a.endswith(POLICY_SUFFIX)}
+    evaluated = [a for a in algos if not a.endswith(POLICY_SUFFIX)]
+    if not alone:
+        return [("", evaluated)]
+    policies = [a + POLICY_SUFFIX if a in alone else a for a in evaluated]
+    return [("as each method is evaluated", evaluated), ("the policies alone", policies)]
+
+
+def _base_label(algo: str) -> str:
+    return algo[:-len(POLICY_SUFFIX)] if algo.endswith(POLICY_SUFFIX) else algo
+
+
 def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = None) -> Path:
     """Fig. 6 style: evaluation success vs env steps per env panel; per algorithm the mean
     over seeds (solid), ±1 std (shaded, clipped to [0, 1]) and the asymptotic success
@@ -186,7 +211,9 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
     A sweep that runs its settings on two methods (``gsrl[X]`` and ``gsrl[paper+X]``, the
     paper's ablation presets) gets a panel per env and method, the policy-alone evaluation of
     planning runs a panel of its own, and each setting the same colour in every panel
-    (:func:`curve_panel`), so a panel reads like the paper's.
+    (:func:`curve_panel`), so a panel reads like the paper's. A sweep of methods where some
+    plan at test time gets two panels per env, each method as evaluated and every policy
+    alone, a method in the same colour in both (:func:`evaluation_panels`).
 
     :param sweep_dir: a sweep directory (``DIR/runs/*/progress.csv``)
     :param out_png: default ``DIR/plots/learning_curves.png``
@@ -203,19 +230,21 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
         by_setting = algo_colours(settings)
         colours = {a: by_setting[curve_panel(a)[1]] for a in algos}
         algos = sorted(algos, key=lambda a: settings.index(curve_panel(a)[1]))
-    else:
-        groups = [""]
-        colours = algo_colours(algos)
-    panels = [(env, group) for env in envs for group in groups]
-    fig, axes = _panel_grid(max(len(panels), 1))
+        titled = [(_PANEL_TITLES.get(g, g), [a for a in algos if curve_panel(a)[0] == g])
+                  for g in groups]
+    else:   # one method per colour in both panels
+        titled = evaluation_panels(algos)
+        by_method = algo_colours(titled[0][1])
+        colours = {a: by_method[_base_label(a)] for a in algos}
+    panels = [(env, title, members) for env in envs for title, members in titled]
+    fig, axes = _panel_grid(max(len(panels), 1), ncols_max=3 if split else len(titled),
+                            size=(5.2, 3.8) if split else (6.0, 4.4))
     if not envs:
         _no_data(axes[0], "no finished runs")
-    for ax, (env, group) in zip(axes, panels, strict=False):
+    for ax, (env, title, members) in zip(axes, panels, strict=False):
         drawn = False
         unevaluated: list[str] = []
-        for algo in algos:
-            if split and curve_panel(algo)[0] != group:
-                continue
+        for algo in members:
             runs = done[(done["env"] == env) & (done["algo"] == algo)]
             key = POLICY_EVAL_KEY if algo.endswith(POLICY_SUFFIX) else EVAL_KEY
             curves = [read_eval_curve(path, key) for path in (
@@ -239,13 +268,11 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
             _no_data(ax, "no evaluations logged")
         else:
             ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=1 if split else 2,
-                      fontsize=8,
-                      frameon=False)
+                      fontsize=8, frameon=False)
         if unevaluated:
             ax.text(0.02, 0.97, "runs without evaluation, not drawn:\n" + "\n".join(unevaluated),
                     ha="left", va="top", transform=ax.transAxes, fontsize=7.5, color="0.35")
-        ax.set_title(f"{env}: {_PANEL_TITLES.get(group, group)}" if split else env,
-                     fontsize=10)
+        ax.set_title(f"{env}: {title}" if title else env, fontsize=10)
         ax.set_xlabel("env steps")
         ax.xaxis.set_major_formatter(FuncFormatter(_steps_label))
         ax.set_ylabel("evaluation success rate")

@@ -158,9 +158,9 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
     ReproducePreset(
         name="fig6a", what="Fig. 6(a): Maze (PointMaze-U), GSRL vs the baselines",
         envs=("PointMaze-U",), algos=(*_BASELINES, "gsrl[paper]"), sets=_EVAL,
-        steps=30_000, seeds=3,
-        budget="6 algos x 3 seeds x 30k steps = 540k env steps: about 1-1.5 h (estimated from "
-               "GSRL's rates)"),
+        steps=20_000, seeds=5,
+        budget="6 algos x 5 seeds x 20k steps = 600k env steps: about 70 min (measured: "
+               "docs/results/paper_baselines_umaze_5seeds)"),
     _robotic("fig6b", "Fig. 6(b): AntMaze (AntMaze-U), GSRL vs the baselines", "AntMaze-U",
              _ANT_BUDGET, _ANT_FULL, _ANT_NOTE),
     _robotic("fig6c", "Fig. 6(c): FetchPush, GSRL vs the baselines", "FetchPush",
