@@ -189,7 +189,8 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
         name="fig6h", what="Fig. 6(h): discretisation K = 10, 20, 30",
         envs=("PointMaze-U",), algos=_DISCRETE_LABELS, algo_sets=_DISCRETE_SETS, sets=_EVAL,
         steps=20_000, seeds=3,
-        budget="3 settings x 2 methods x 3 seeds x 20k steps = 360k env steps: about 40-60 min"),
+        budget="3 settings x 2 methods x 3 seeds x 20k steps = 360k env steps: about 40 min "
+               "(measured: docs/results/paper_discretisation_3seeds)"),
     ReproducePreset(
         name="related", what="Related experience (Eq. 7): ALL (uniform replay) vs RELATED",
         envs=("PointMaze-U",), algos=_RELATED_LABELS, algo_sets=_RELATED_SETS, sets=_EVAL,
