@@ -144,6 +144,11 @@ def _sweep_runs(sweep_dir: Path) -> tuple[Any, list[str], list[str]]:
 _METHOD_TAG = re.compile(r"^(?P<name>[^\[]+)\[(?P<method>[^+\]]+)\+(?P<rest>[^\]]+)\]$")
 
 
+def _base_label(algo: str) -> str:
+    """The run label of a sweep-table label: ``gsrl (policy alone)`` -> ``gsrl``."""
+    return algo[:-len(POLICY_SUFFIX)] if algo.endswith(POLICY_SUFFIX) else algo
+
+
 def curve_panel(label: str) -> tuple[str, str]:
     """Which panel of a sweep that runs settings on two methods draws ``label``, and the
     setting it stands for (which keeps its colour in every panel).
@@ -157,7 +162,7 @@ def curve_panel(label: str) -> tuple[str, str]:
     ('', 'her')
     """
     alone = label.endswith(POLICY_SUFFIX)
-    base = label[:-len(POLICY_SUFFIX)] if alone else label
+    base = _base_label(label)
     match = _METHOD_TAG.match(base)
     if match is not None:
         base = f"{match.group('name')}[{match.group('rest')}]"
@@ -189,16 +194,13 @@ def evaluation_panels(algos: Sequence[str]) -> list[tuple[str, list[str]]]:
     >>> evaluation_panels(["her", "cher"])
     [('', ['her', 'cher'])]
     """
-    alone = {a[:-len(POLICY_SUFFIX)] for a in algos if a.endswith(POLICY_SUFFIX)}
+    alone = {_base_label(a) for a in algos if a.endswith(POLICY_SUFFIX)}
     evaluated = [a for a in algos if not a.endswith(POLICY_SUFFIX)]
     if not alone:
         return [("", evaluated)]
     policies = [a + POLICY_SUFFIX if a in alone else a for a in evaluated]
     return [("as each method is evaluated", evaluated), ("the policies alone", policies)]
 
-
-def _base_label(algo: str) -> str:
-    return algo[:-len(POLICY_SUFFIX)] if algo.endswith(POLICY_SUFFIX) else algo
 
 
 def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = None) -> Path:
