@@ -99,6 +99,23 @@ def test_wrapper_reports_the_first_step_the_behaviour_goal_was_reached() -> None
         _o, _r, terminated, truncated, info = wrapper.step(np.array([0.0, 0.0], np.float32))
         done = terminated or truncated
     assert info["behaviour_goal_reached_at"] == -1
+    assert info["target_reached_at"] == -1
+
+
+def test_wrapper_reports_the_first_step_the_real_target_was_reached() -> None:
+    """A behaviour goal elsewhere; the env's own target is passed at step 2 and left: the
+    last step's ``target_success`` is 0, ``target_reached_at`` is 2."""
+    env = make_env("PointMaze-U")
+    wrapper = BehaviourGoalWrapper(env, FixedGoal(np.array([12.5, 2.5], np.float32)))
+    wrapper.reset(seed=0)   # start (2.64, 2.27); steps of +1 in x: 1.46, 0.46, 0.54, 1.54 away
+    env.unwrapped._goal = np.array([5.1, 2.3])   # type: ignore[attr-defined]  # the target
+    info: dict = {}
+    done = False
+    while not done:
+        _o, _r, terminated, truncated, info = wrapper.step(np.array([1.0, 0.0], np.float32))
+        done = terminated or truncated
+    assert info["target_success"] == 0.0
+    assert info["target_reached_at"] == 2
 
 
 @pytest.mark.parametrize("algo", ["gsrl", "her"])
@@ -170,11 +187,22 @@ def test_the_episode_stats_log_the_route_and_the_pursued_target() -> None:
     logger = _Logger()
     cb.model = SimpleNamespace(logger=logger)   # type: ignore[assignment]  # what SB3 reads
     target = np.array([3.5, 0.5])
-    done = {"target_goal": target, "pursued_target": True, "target_success": 1.0}
-    other = {"target_goal": target, "pursued_target": False, "target_success": 0.0}
-    cb.locals = {"dones": np.array([True, True]), "infos": [done, other]}
+    done = {"target_goal": target, "pursued_target": True, "target_success": 1.0,
+            "target_reached_at": 7}
+    other = {"target_goal": target, "pursued_target": False, "target_success": 0.0,
+             "target_reached_at": 3}                       # reached at step 3, then left
+    passed = {"target_goal": target, "pursued_target": True, "target_success": 0.0,
+              "target_reached_at": 12}
+    missed = {"target_goal": target, "pursued_target": True, "target_success": 0.0,
+              "target_reached_at": -1}
+    cb.locals = {"dones": np.array([True, True, False]), "infos": [done, other, passed]}
     cb._on_step()
-    assert logger.means["rollout/pursued_target_success"] == [1.0]
+    cb.locals = {"dones": np.array([True, True]), "infos": [passed, missed]}
+    cb._on_step()
+    assert logger.means["rollout/pursued_target_success"] == [1.0, 0.0, 0.0]
+    assert logger.means["rollout/pursued_target_reached_any"] == [1.0, 1.0, 0.0]
+    assert logger.means["rollout/target_reached_any"] == [1.0, 1.0, 1.0, 0.0]
+    logger.means = {key: v[:2] for key, v in logger.means.items()}   # the first call's
     assert logger.means["rollout/target_success"] == [1.0, 0.0]
     assert logger.means["route/hops"] == [3.0, 3.0]
     assert logger.means["route/value_rise"] == [1.0, 1.0]

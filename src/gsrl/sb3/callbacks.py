@@ -56,6 +56,9 @@ class EpisodeStatsCallback(BaseCallback):
     - ``related/episodes``: episodes related to the last update phase's anchors (GSRL);
     - ``rollout/pursued_target_success``: real-target success of the episodes whose behaviour
       goal was the real target (every HER episode; GSRL's ``gsrl.target_share`` episodes);
+    - ``rollout/target_reached_any`` and ``rollout/pursued_target_reached_any``: the same two
+      with the real target reached at *some* step (an episode that reaches it and drifts off
+      with exploration noise, or goes exploring beyond it, counts);
     - with ``values``: ``route/hops``, ``route/value_start``, ``route/value_bound``,
       ``route/value_rise``: the critic's value of the episode's real target along the map's
       shortest route to it from the start cell (that of the episode the VecEnv has just
@@ -96,8 +99,14 @@ class EpisodeStatsCallback(BaseCallback):
                     self.logger.record_mean(key, value)
             target_success = float(info.get("target_success", info.get("is_success", 0.0)))
             self.logger.record_mean("rollout/target_success", target_success)
+            target_reached_at = info.get("target_reached_at")
+            reached_any = None if target_reached_at is None else float(target_reached_at > 0)
+            if reached_any is not None:
+                self.logger.record_mean("rollout/target_reached_any", reached_any)
             if info.get("pursued_target"):
                 self.logger.record_mean("rollout/pursued_target_success", target_success)
+                if reached_any is not None:
+                    self.logger.record_mean("rollout/pursued_target_reached_any", reached_any)
             if self.values is not None and self.feed is not None and "target_goal" in info:
                 self._record_route(np.asarray(info["target_goal"], dtype=np.float64))
             if "behaviour_goal" in info and "target_goal" in info:

@@ -115,7 +115,7 @@ class BehaviourGoalWrapper(gym.Wrapper):
         self.target_goal = np.array(obs["desired_goal"], copy=True)
         self.behaviour_goal = self.proposer.propose(obs)
         self._same_goal = bool(np.array_equal(self.behaviour_goal, self.target_goal))
-        self._steps, self._reached_at = 0, None
+        self._steps, self._reached_at, self._target_reached_at = 0, None, None
         self._goal_report = {} if self.feed is None else self.feed.goal_report(
             self.behaviour_goal, self.target_goal)
         return self._with_behaviour_goal(obs), info
@@ -126,6 +126,8 @@ class BehaviourGoalWrapper(gym.Wrapper):
             self.feed.step(action, obs)
         info = dict(info)
         info["target_success"] = float(info.get("is_success", info.get("success", 0.0)))
+        if self._target_reached_at is None and info["target_success"] > 0:
+            self._target_reached_at = self._steps + 1
         if not self._same_goal:
             assert self.behaviour_goal is not None
             achieved = obs["achieved_goal"]
@@ -147,6 +149,9 @@ class BehaviourGoalWrapper(gym.Wrapper):
             # first step (1-based) at which the behaviour goal was reached; -1: never
             info["behaviour_goal_reached_at"] = -1 if self._reached_at is None \
                 else self._reached_at
+            # the same for the real target (success at any step, not only the last)
+            info["target_reached_at"] = -1 if self._target_reached_at is None \
+                else self._target_reached_at
             report = dict(self._goal_report)
             for more in self._reporters:
                 report.update(more())
