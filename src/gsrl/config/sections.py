@@ -109,6 +109,10 @@ class GSRLConfig:
     go_explore: float = key(UNSET, ge=0.0, le=1.0, help=
         "beyond the paper: extra random-action probability per step at the reached behaviour goal "
         "(MEGA's go-explore: 0.1); 0 = the paper")
+    stuck_explore: int = key(UNSET, ge=0, help=
+        "beyond the paper: after this many training episodes in a row that reached their "
+        "behaviour goal at no step (k), add random actions: (n - k + 1) / k extra probability "
+        "after n >= k misses, until a goal is reached; 0 = never (the paper)")
     reach: Literal["none", "hops"] = key(UNSET, help=
         "beyond the paper: goal candidates only where reachable from the start: none (the paper) "
         "or hops (graph hops from the start <= H, H x1.5 or /1.5 per 10 behaviour-goal "

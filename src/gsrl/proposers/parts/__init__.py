@@ -26,6 +26,7 @@ from gsrl.proposers.parts.give_up import GiveUp
 from gsrl.proposers.parts.go_explore import GoExplore
 from gsrl.proposers.parts.last_candidate import LastOnBoundary
 from gsrl.proposers.parts.reach import HopReach
+from gsrl.proposers.parts.stuck_explore import StuckExplore
 from gsrl.proposers.parts.target_share import TargetShare
 from gsrl.proposers.parts.waypoints import Waypoints
 
@@ -47,6 +48,7 @@ PARTS: tuple[type[Part], ...] = (
     TargetShare,     # gsrl.target_share: the real target itself on a share of episodes
     Waypoints,       # gsrl.waypoint_hops: training-env wrapper, waypoints along the graph
     GoExplore,       # gsrl.go_explore: training-env wrapper, random actions once reached
+    StuckExplore,    # gsrl.stuck_explore: random actions once goals keep failing
     EvalWaypoints,   # gsrl.eval_waypoints: evaluation-env wrapper, test-time planning
 )
 """Every part, in the order the goal choice and the env stack use them (module docstring)."""

@@ -22,6 +22,7 @@ the key is off. The list of parts is :data:`gsrl.proposers.parts.PARTS`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -41,7 +42,7 @@ if TYPE_CHECKING:
     from gsrl.proposers.graph_feed import GraphFeed
     from gsrl.sb3.wrappers import BehaviourGoalWrapper
 
-__all__ = ["Choice", "Part"]
+__all__ = ["Choice", "Part", "add_random_prob"]
 
 
 @dataclass
@@ -148,3 +149,14 @@ class Part:
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Restore :meth:`get_state`'s output (restored into this part's current objects)."""
+
+
+def add_random_prob(model: OffPolicyAlgorithm, prob: Callable[[], float]) -> None:
+    """Add ``prob()`` to the model's extra random-action probability (its ``extra_random_prob``
+    hook, :mod:`gsrl.sb3.agents`), after whatever a part attached before: the sum, capped at 1.
+    """
+    before = getattr(model, "extra_random_prob", None)
+    if before is None:
+        model.extra_random_prob = prob  # type: ignore[attr-defined]
+    else:
+        model.extra_random_prob = lambda: min(1.0, before() + prob())  # type: ignore[attr-defined]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from gsrl.proposers.parts.base import Part
+from gsrl.proposers.parts.base import Part, add_random_prob
 
 if TYPE_CHECKING:
     import gymnasium as gym
@@ -51,4 +51,4 @@ class GoExplore(Part):
 
     def attach(self, model: OffPolicyAlgorithm) -> None:
         assert self._wrapper is not None, "wrap_train() must come first"
-        model.extra_random_prob = self._wrapper.random_prob  # type: ignore[attr-defined]
+        add_random_prob(model, self._wrapper.random_prob)
