@@ -137,6 +137,11 @@ class GSRLConfig:
         "beyond the paper, with waypoint_hops > 0: also give waypoints on episodes whose "
         "behaviour goal is the real target (target_share); false = those episodes act for the "
         "target itself")
+    target_route: bool = key(UNSET, help=
+        "beyond the paper, with waypoint_hops > 0: episodes whose behaviour goal is the real "
+        "target follow the graph's waypoints too, but their transitions are stored for the real "
+        "target (its goal and reward), so the replay holds the route labelled with g*; false = "
+        "as waypoints_to_target says")
     eval_waypoint_patience: int = key(UNSET, ge=0, help=
         "with eval_waypoints: a waypoint not reached in this many steps ends test-time planning "
         "for the episode (the policy then acts for the target itself); 0 = no limit")
@@ -151,6 +156,9 @@ class GSRLConfig:
         if self.eval_waypoints and self.waypoint_hops is not None and self.waypoint_hops < 1:
             raise ConfigError("gsrl.eval_waypoints=true needs gsrl.waypoint_hops >= 1 (the "
                               "waypoints' spacing), got 0")
+        if self.target_route and self.waypoint_hops is not None and self.waypoint_hops < 1:
+            raise ConfigError("gsrl.target_route=true needs gsrl.waypoint_hops >= 1 (the "
+                              "waypoints it follows), got 0")
 
     def method_of(self) -> str:
         """The method this section runs: ``method``, else the one ``variant`` names, else

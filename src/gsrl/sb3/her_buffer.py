@@ -6,6 +6,11 @@ every batch: at the default 10^6 slots that scan costs about as much as relabell
 The valid set only changes when a transition is added, so :class:`GoalHerReplayBuffer` keeps
 it until the next ``add()`` (50 batches per update phase reuse it). Everything else, and every
 call to numpy's generator, is SB3's: the same seed draws the same batches.
+
+A transition whose info carries ``stored_goal`` and ``stored_reward``
+(:class:`~gsrl.sb3.wrappers.WaypointWrapper` with ``gsrl.target_route``) is stored with that
+desired goal, in its observation and next observation, and that reward, instead of the goal
+the policy acted for.
 """
 
 from __future__ import annotations
@@ -18,7 +23,26 @@ from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
-__all__ = ["GoalHerReplayBuffer"]
+__all__ = ["GoalHerReplayBuffer", "stored_goals"]
+
+
+def stored_goals(obs: dict[str, np.ndarray], next_obs: dict[str, np.ndarray],
+                 reward: np.ndarray, infos: list[dict[str, Any]]
+                 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
+    """The transitions as they are stored: env ``i`` whose info has ``stored_goal`` gets that
+    ``desired_goal`` in both observations and ``info["stored_reward"]`` as its reward. The
+    inputs are not changed (copies where a row changes)."""
+    rows = [i for i, info in enumerate(infos) if "stored_goal" in info]
+    if not rows:
+        return obs, next_obs, reward
+    obs = {**obs, "desired_goal": np.array(obs["desired_goal"], copy=True)}
+    next_obs = {**next_obs, "desired_goal": np.array(next_obs["desired_goal"], copy=True)}
+    reward = np.array(reward, copy=True)
+    for i in rows:
+        obs["desired_goal"][i] = infos[i]["stored_goal"]
+        next_obs["desired_goal"][i] = infos[i]["stored_goal"]
+        reward[i] = infos[i]["stored_reward"]
+    return obs, next_obs, reward
 
 
 class GoalHerReplayBuffer(HerReplayBuffer):
@@ -29,9 +53,12 @@ class GoalHerReplayBuffer(HerReplayBuffer):
         super().__init__(*args, **kwargs)
         self._valid_cache: np.ndarray | None = None
 
-    def add(self, *args: Any, **kwargs: Any) -> None:
+    def add(self, obs: dict[str, np.ndarray], next_obs: dict[str, np.ndarray],  # type: ignore[override]
+            action: np.ndarray, reward: np.ndarray, done: np.ndarray,
+            infos: list[dict[str, Any]]) -> None:
         self._valid_cache = None   # a finished or overwritten episode changes the valid set
-        super().add(*args, **kwargs)
+        obs, next_obs, reward = stored_goals(obs, next_obs, reward, infos)
+        super().add(obs, next_obs, action, reward, done, infos)
 
     def truncate_last_trajectory(self) -> None:
         self._valid_cache = None

@@ -208,6 +208,12 @@ class WaypointWrapper(gym.Wrapper):
     gets no waypoints: the policy acts for the far goal, so its actor and critic are trained on
     far goals as well as on waypoints.
 
+    With ``store_target=True`` (``gsrl.target_route``) such an episode does get waypoints,
+    and every step's info carries what the replay buffer stores instead of what the policy
+    saw: ``info["stored_goal"]``, the real target, and ``info["stored_reward"]``, the reward for
+    it (:class:`~gsrl.sb3.her_buffer.GoalHerReplayBuffer` reads them). The agent goes along
+    the graph; the replay holds the route labelled with the target the evaluation asks for.
+
     With ``patience`` > 0 a waypoint the agent has not reached after that many steps ends
     the route for the rest of the episode: from then on the policy sees the goal itself
     (``gsrl.eval_waypoint_patience``; test-time planning must not hold back a policy that
@@ -220,18 +226,23 @@ class WaypointWrapper(gym.Wrapper):
     :param to_target: also give waypoints when the behaviour goal is the real target
     :param patience: steps allowed per waypoint, 0 = no limit
     :param behaviour: the behaviour-goal wrapper inside ``env`` whose episodes it plans
-        (training; needed with ``to_target=False``); ``None``: an evaluation env, whose goal is
-        the target
+        (training; needed with ``to_target=False`` or ``store_target=True``); ``None``: an
+        evaluation env, whose goal is the target
+    :param store_target: waypoints on the episodes that pursue the real target, their
+        transitions stored for the target (above)
     """
 
     def __init__(self, env: gym.Env, feed: GraphFeed, hops: int, relabel_reward: bool = True,
                  to_target: bool = True, patience: int = 0,
-                 behaviour: BehaviourGoalWrapper | None = None):
+                 behaviour: BehaviourGoalWrapper | None = None, store_target: bool = False):
         super().__init__(env)
-        if not to_target and behaviour is None:
-            raise ValueError("to_target=False needs the behaviour-goal wrapper (behaviour=...)")
+        if (store_target or not to_target) and behaviour is None:
+            raise ValueError("to_target=False and store_target=True need the behaviour-goal "
+                             "wrapper (behaviour=...)")
         self.relabel_reward = relabel_reward
-        self.to_target = to_target
+        self.to_target = to_target or store_target
+        self.store_target = store_target
+        self._storing = False                   # this episode stores the real target
         self.patience = int(patience)
         self.behaviour = behaviour
         if behaviour is not None:
@@ -251,6 +262,8 @@ class WaypointWrapper(gym.Wrapper):
         if not self.to_target and self.behaviour is not None and self.behaviour.pursues_target:
             goal_cell = None                    # act for the real target itself
         start = int(self.feed.discretiser(obs["achieved_goal"]))
+        self._storing = self.store_target and self.behaviour is not None \
+            and self.behaviour.pursues_target
         self._cell, self._goal, self._waypoint_steps, self._on_aim = None, None, 0, 0
         self.route.start(start, goal_cell)
         self._aim(start)
@@ -274,6 +287,9 @@ class WaypointWrapper(gym.Wrapper):
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         self._waypoint_steps += int(self._goal is not None)   # this action is for a waypoint
         obs, reward, terminated, truncated, info = self.env.step(action)
+        if self._storing:   # the real target's goal and reward, for the replay buffer
+            info["stored_goal"] = np.array(obs["desired_goal"], copy=True)
+            info["stored_reward"] = float(reward)
         if self._goal is not None and self.relabel_reward:  # taken for the waypoint
             reward = float(self.env.unwrapped.compute_reward(  # type: ignore[attr-defined]
                 obs["achieved_goal"], self._goal.astype(obs["desired_goal"].dtype), info))

@@ -7,7 +7,9 @@ representative achieved goal, with the reward recomputed for it
 (:class:`~gsrl.sb3.wrappers.WaypointWrapper` on the training env,
 :class:`~gsrl.core.waypoints.GraphRoute`). ``info["is_success"]`` stays the behaviour goal's.
 With ``to_target=False`` (``gsrl.waypoints_to_target``) an episode that pursues the real target
-itself gets no waypoints. Landmark planners (MAP, SoRB) do the same over sampled states.
+itself gets no waypoints; with ``store_target=True`` (``gsrl.target_route``) it gets them, and its
+transitions are stored for the real target (its goal and reward) rather than for the waypoints
+the policy saw. Landmark planners (MAP, SoRB) do the same over sampled states.
 """
 
 from __future__ import annotations
@@ -31,24 +33,28 @@ class Waypoints(Part):
 
     :param hops: ``k``, hops between waypoints, ``>= 1``
     :param to_target: also give waypoints when the behaviour goal is the real target
+    :param store_target: give them then, and store those episodes for the real target
     """
 
     key = "gsrl.waypoint_hops"
 
-    def __init__(self, hops: int, to_target: bool = True):
+    def __init__(self, hops: int, to_target: bool = True, store_target: bool = False):
         if hops < 1:
             raise ValueError(f"waypoint_hops must be >= 1 to give waypoints, got {hops}")
         self.hops = int(hops)
         self.to_target = bool(to_target)
+        self.store_target = bool(store_target)
 
     @classmethod
     def from_config(cls, config: TrainConfig) -> Waypoints | None:
         g = config.gsrl
-        return cls(g.waypoint_hops, g.waypoints_to_target) if g.waypoint_hops > 0 else None
+        if g.waypoint_hops < 1:
+            return None
+        return cls(g.waypoint_hops, g.waypoints_to_target, store_target=g.target_route)
 
     def wrap_train(self, env: gym.Env, behaviour: BehaviourGoalWrapper) -> gym.Env:
         from gsrl.sb3.wrappers import WaypointWrapper
 
         assert behaviour.feed is not None, "waypoints need the graph feed"
         return WaypointWrapper(env, behaviour.feed, self.hops, to_target=self.to_target,
-                               behaviour=behaviour)
+                               behaviour=behaviour, store_target=self.store_target)
