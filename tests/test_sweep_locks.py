@@ -117,3 +117,48 @@ def test_the_same_sweep_in_a_second_terminal_trains_no_run_twice(tmp_path: Path)
     with (run / "progress.csv").open() as f:
         steps = [int(float(r["time/total_timesteps"])) for r in csv.DictReader(f)]
     assert steps == sorted(steps)   # one writer: no second run's rows in between
+
+
+def _running(pid: int) -> bool:
+    """The process exists and is not a zombie (Linux: its /proc state)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except FileNotFoundError:
+        return False
+    return stat.rpartition(")")[2].split()[0] != "Z"
+
+
+def test_a_worker_whose_sweep_driver_dies_checkpoints_and_stops(tmp_path: Path) -> None:
+    """``kill -9`` of the ``gsrl compare`` process alone: its pool worker does not train on as
+    an orphan holding the run; it checkpoints, stops and frees the run for the re-run."""
+    from gsrl.run_lock import holder_of
+
+    out = tmp_path / "sweep"
+    run = out / "runs" / "PointMaze-U__her__0"
+    first = subprocess.Popen(
+        [sys.executable, "-m", "gsrl.cli", "compare", "--envs", "PointMaze-U", "--algos", "her",
+         "--seeds", "1", "--steps", "200000", "--out", str(out), "--workers", "1",
+         *[a for s in SETS for a in ("--set", s)]],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 240
+        while not (run / "progress.csv").is_file():
+            assert first.poll() is None, first.communicate()
+            assert time.monotonic() < deadline, "the sweep did not start training"
+            time.sleep(0.2)
+        worker = json.loads((run / LOCK_FILE).read_text())["pid"]
+        os.kill(first.pid, signal.SIGKILL)          # the driver only, not its process group
+        deadline = time.monotonic() + 120
+        while holder_of(run) is not None or _running(worker):
+            assert time.monotonic() < deadline, f"worker {worker} still runs"
+            time.sleep(0.2)
+        first.communicate(timeout=30)               # no process left writing to its pipes
+    finally:
+        try:
+            os.killpg(first.pid, signal.SIGKILL)   # whatever is left of the group
+        except ProcessLookupError:
+            pass
+    log = (run / "train.log").read_text()
+    assert "gsrl: run stopped: RunStopped: stopped by SIGTERM" in log
+    assert "Exception in thread" not in log
+    assert any((run / "checkpoints").iterdir())

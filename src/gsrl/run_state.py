@@ -60,7 +60,15 @@ from gsrl.sb3.log_formats import count_csv_rows
 from gsrl.sb3.map_callback import MapSnapshotCallback
 from gsrl.sb3.normalize import dummy_of, find_normaliser, normaliser_state, set_normaliser_state
 
-__all__ = ["RunCheckpointer", "finishes_run", "restore_run", "signal_name"]
+__all__ = ["RunCheckpointer", "finishes_run", "restore_run", "signal_name", "stop_pending"]
+
+_HANDLING: list[RunCheckpointer] = []   # the checkpointer whose signal handlers are installed
+
+
+def stop_pending() -> bool:
+    """Whether a run in this process has already been asked to stop by SIGINT/SIGTERM (so a
+    further signal would stop it at once, without its checkpoint)."""
+    return any(c.signal is not None for c in _HANDLING)
 
 _BUFFER_SHARED = ("feed",)   # buffer attributes restored with the proposer, not the buffer
 
@@ -226,11 +234,14 @@ class RunCheckpointer(BaseCallback):
 
         for sig in (signal.SIGINT, signal.SIGTERM):
             self._old_handlers[sig] = signal.signal(sig, handler)
+        _HANDLING.append(self)
 
     def restore_signal_handlers(self) -> None:
         for sig, old in self._old_handlers.items():
             signal.signal(sig, old)
         self._old_handlers = {}
+        if self in _HANDLING:
+            _HANDLING.remove(self)
 
     # ---------------------------------------------------------------- SB3 hooks
     def elapsed(self) -> float:

@@ -5,7 +5,9 @@ packages"; docs/experiments.md).
   method (fresh interpreters: no forked torch state), ``workers`` processes, each pinned to one
   torch thread by :func:`~gsrl.experiments.runner.init_worker` and reused for the next run
   (each run seeds everything itself; importing torch and SB3 costs a few seconds per
-  process).
+  process). A worker whose driver dies (its pid killed, the terminal closed) gets SIGTERM: its
+  run checkpoints and stops, to be resumed by re-running the sweep, rather than training on
+  unseen.
 - :func:`run_ray`: one ``ray.remote(num_cpus=1, max_retries=N)`` task per run, collected with
   ``ray.wait``; Ray's scheduler places them (a local ``ray.init()``, or an existing cluster
   with ``address``). Every node needs ``gsrl`` installed (``pip install .[ray]``).
@@ -74,7 +76,7 @@ def run_local(jobs: Sequence[RunJob], workers: int, on_done: OnDone, threads: in
         return
     pool = ProcessPoolExecutor(max_workers=max(1, min(workers, len(jobs))),
                                mp_context=multiprocessing.get_context("spawn"),
-                               initializer=partial(init_worker, threads))
+                               initializer=partial(init_worker, threads, stop_with_parent=True))
     try:
         futures: dict[Future[RunOutcome], RunJob] = {pool.submit(run_job, job): job
                                                      for job in jobs}

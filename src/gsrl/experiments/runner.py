@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import io
 import os
+import signal
 import tarfile
 import tempfile
+import threading
 import time
 import traceback
 from collections.abc import Callable
@@ -83,9 +85,17 @@ def write_error(run_dir: str | Path, message: str, details: str = "") -> Path:
     return out
 
 
-def init_worker(threads: int = 1) -> None:
+def init_worker(threads: int = 1, stop_with_parent: bool = False) -> None:
     """Pin a worker process's CPU threads before torch is used (one per run by default), so
-    parallel runs do not oversubscribe the cores."""
+    parallel runs do not oversubscribe the cores.
+
+    :param stop_with_parent: a local pool's worker: when the sweep's driver process dies (a
+        ``kill`` of its pid, SIGKILL, a closed terminal), send this worker SIGTERM, so its run
+        checkpoints and stops (resumed by re-running the sweep) instead of training on, an
+        orphan holding its run's lock
+    """
+    if stop_with_parent:
+        watch_parent(os.getppid())
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[var] = str(threads)
     import torch
@@ -95,6 +105,35 @@ def init_worker(threads: int = 1) -> None:
         torch.set_num_interop_threads(threads)
     except RuntimeError:  # already set in this process
         pass
+
+
+_ACTIVE: list[str] = []   # the run this process is training (watch_parent waits for it)
+
+
+def watch_parent(parent: int, every: float = 0.5) -> threading.Thread:
+    """Start a daemon thread that ends this process once its parent is no longer ``parent``
+    (the parent died and the process was re-parented), checking every ``every`` seconds.
+
+    A run in progress is sent SIGTERM first (``train()``'s handler finishes the episode and
+    checkpoints), unless it is already stopping (a Ctrl-C reached the whole process group: a
+    second signal would stop it before its checkpoint); the process exits once the run has
+    ended and released its lock. A pool worker between runs exits at once (its job queue never
+    reports the parent's end, since the worker holds both of its pipe ends).
+    """
+    from gsrl.run_state import stop_pending   # here: an import in the thread races the run's
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(every)
+        if _ACTIVE and not stop_pending():
+            os.kill(os.getpid(), signal.SIGTERM)
+        while _ACTIVE:
+            time.sleep(0.05)
+        os._exit(128 + signal.SIGTERM)
+
+    thread = threading.Thread(target=watch, name="gsrl-parent-watch", daemon=True)
+    thread.start()
+    return thread
 
 
 def run_job(job: RunJob, on_checkpoint: Callable[[Path], None] | None = None) -> RunOutcome:
@@ -111,10 +150,12 @@ def run_job(job: RunJob, on_checkpoint: Callable[[Path], None] | None = None) ->
         lock = acquire(path, notice=notices.append)
     except RunLockedError as exc:
         return RunOutcome(job.name, "held", 0.0, error=f"held by {exc.holder.describe()}")
+    _ACTIVE.append(job.name)
     try:
         return _run_locked(job, path, notices, on_checkpoint)
     finally:
         lock.release()
+        _ACTIVE.remove(job.name)
 
 
 def _run_locked(job: RunJob, path: Path, notices: list[str],
