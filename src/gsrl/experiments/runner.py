@@ -120,7 +120,8 @@ def watch_parent(parent: int, every: float = 0.5) -> threading.Thread:
     ended and released its lock. A pool worker between runs exits at once (its job queue never
     reports the parent's end, since the worker holds both of its pipe ends).
     """
-    from gsrl.run_state import stop_pending   # here: an import in the thread races the run's
+    # imported here, not in the thread: an import there races the run's own imports
+    from gsrl.run_state import stop_pending
 
     def watch() -> None:
         while os.getppid() == parent:
