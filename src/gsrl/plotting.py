@@ -141,7 +141,7 @@ def _sweep_runs(sweep_dir: Path) -> tuple[Any, list[str], list[str]]:
 
 # ------------------------------------------------------------------------------ Fig. 6
 
-_METHOD_TAG = re.compile(r"^(?P<name>[^\[]+)\[(?P<method>[^+\]]+)\+(?P<rest>[^\]]+)\]$")
+_METHOD_TAG = re.compile(r"^(?P<name>gsrl)\[(?P<method>paper|default)\+(?P<rest>[^\]]+)\]$")
 
 
 def _base_label(algo: str) -> str:
@@ -153,17 +153,20 @@ def curve_panel(label: str) -> tuple[str, str]:
     """Which panel of a sweep that runs settings on two methods draws ``label``, and the
     setting it stands for (which keeps its colour in every panel).
 
-    ``gsrl[paper+X]`` is setting ``gsrl[X]`` on the paper's algorithm; the policy-alone
-    evaluation of a planning label is the label on its own panel.
+    ``gsrl[paper+X]`` is setting ``gsrl[X]`` on the paper's algorithm (``gsrl[default+X]``:
+    on the default); the policy-alone evaluation of a planning label is the label on its own
+    panel. Any other ``+`` in a tag is part of the label's own name.
 
     >>> curve_panel("gsrl[paper+NEIGH3]"), curve_panel("gsrl[NEIGH3] (policy alone)")
     (('paper', 'gsrl[NEIGH3]'), ('policy alone', 'gsrl[NEIGH3]'))
-    >>> curve_panel("her")
-    ('', 'her')
+    >>> curve_panel("her"), curve_panel("her[norm+clip]"), curve_panel("gsrl[default+ALL]")
+    (('', 'her'), ('', 'her[norm+clip]'), ('', 'gsrl[ALL]'))
     """
     alone = label.endswith(POLICY_SUFFIX)
     base = _base_label(label)
     match = _METHOD_TAG.match(base)
+    if match is not None and match.group("method") == "default":
+        return ("policy alone" if alone else ""), f"gsrl[{match.group('rest')}]"
     if match is not None:
         base = f"{match.group('name')}[{match.group('rest')}]"
         return (match.group("method") + (" policy alone" if alone else "")), base
