@@ -87,20 +87,32 @@ SETS = ["batch_size=16", "net_arch=[16,16]", "gradient_steps=1", "learning_start
         "train_episode_steps=100", "checkpoint_every=200"]
 
 
-def test_the_same_sweep_in_a_second_terminal_trains_no_run_twice(tmp_path: Path) -> None:
-    out = tmp_path / "sweep"
-    run = out / "runs" / "PointMaze-U__her__0"
-    first = subprocess.Popen(
+def _sweep_training(out: Path, run: Path) -> subprocess.Popen[str]:
+    """``gsrl compare`` of one long HER run in a new session, returned once its worker trains
+    ``run``."""
+    proc = subprocess.Popen(
         [sys.executable, "-m", "gsrl.cli", "compare", "--envs", "PointMaze-U", "--algos", "her",
          "--seeds", "1", "--steps", "200000", "--out", str(out), "--workers", "1",
          *[a for s in SETS for a in ("--set", s)]],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         deadline = time.monotonic() + 240
-        while not (run / "progress.csv").is_file():   # its worker trains the run
-            assert first.poll() is None, first.communicate()
-            assert time.monotonic() < deadline, "the first sweep did not start training"
+        while not (run / "progress.csv").is_file():
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the sweep did not start training"
             time.sleep(0.2)
+    except BaseException:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        raise
+    return proc
+
+
+def test_the_same_sweep_in_a_second_terminal_trains_no_run_twice(tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    run = out / "runs" / "PointMaze-U__her__0"
+    first = _sweep_training(out, run)
+    try:
         worker = json.loads((run / LOCK_FILE).read_text())["pid"]
         assert worker not in (first.pid, os.getpid())
         spec = (run / "spec.json").read_text()
@@ -135,17 +147,8 @@ def test_a_worker_whose_sweep_driver_dies_checkpoints_and_stops(tmp_path: Path) 
 
     out = tmp_path / "sweep"
     run = out / "runs" / "PointMaze-U__her__0"
-    first = subprocess.Popen(
-        [sys.executable, "-m", "gsrl.cli", "compare", "--envs", "PointMaze-U", "--algos", "her",
-         "--seeds", "1", "--steps", "200000", "--out", str(out), "--workers", "1",
-         *[a for s in SETS for a in ("--set", s)]],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    first = _sweep_training(out, run)
     try:
-        deadline = time.monotonic() + 240
-        while not (run / "progress.csv").is_file():
-            assert first.poll() is None, first.communicate()
-            assert time.monotonic() < deadline, "the sweep did not start training"
-            time.sleep(0.2)
         worker = json.loads((run / LOCK_FILE).read_text())["pid"]
         os.kill(first.pid, signal.SIGKILL)          # the driver only, not its process group
         deadline = time.monotonic() + 120

@@ -82,22 +82,25 @@ class FixedGoal(GoalProposer):
         return self.goal
 
 
+def _walk(wrapper: BehaviourGoalWrapper, action: tuple[float, float]) -> dict:
+    """Step ``wrapper`` with a fixed ``action`` to the episode's end; its last info."""
+    info: dict = {}
+    done = False
+    while not done:
+        _o, _r, terminated, truncated, info = wrapper.step(np.array(action, np.float32))
+        done = terminated or truncated
+    return info
+
+
 def test_wrapper_reports_the_first_step_the_behaviour_goal_was_reached() -> None:
     env = make_env("PointMaze-U")
     wrapper = BehaviourGoalWrapper(env, FixedGoal(np.array([5.5, 2.3], np.float32)))
     wrapper.reset(seed=0)   # start (2.64, 2.27); steps of +1 in x: 1.86, 0.86 away at step 2
-    info: dict = {}
-    done = False
-    while not done:
-        _o, _r, terminated, truncated, info = wrapper.step(np.array([1.0, 0.0], np.float32))
-        done = terminated or truncated
+    info = _walk(wrapper, (1.0, 0.0))
     assert info["behaviour_goal_reached_at"] == 2
     wrapper = BehaviourGoalWrapper(env, FixedGoal(np.array([2.5, 12.5], np.float32)))
     wrapper.reset(seed=0)
-    done = False
-    while not done:
-        _o, _r, terminated, truncated, info = wrapper.step(np.array([0.0, 0.0], np.float32))
-        done = terminated or truncated
+    info = _walk(wrapper, (0.0, 0.0))
     assert info["behaviour_goal_reached_at"] == -1
     assert info["target_reached_at"] == -1
 
@@ -109,11 +112,7 @@ def test_wrapper_reports_the_first_step_the_real_target_was_reached() -> None:
     wrapper = BehaviourGoalWrapper(env, FixedGoal(np.array([12.5, 2.5], np.float32)))
     wrapper.reset(seed=0)   # start (2.64, 2.27); steps of +1 in x: 1.46, 0.46, 0.54, 1.54 away
     env.unwrapped._goal = np.array([5.1, 2.3])   # type: ignore[attr-defined]  # the target
-    info: dict = {}
-    done = False
-    while not done:
-        _o, _r, terminated, truncated, info = wrapper.step(np.array([1.0, 0.0], np.float32))
-        done = terminated or truncated
+    info = _walk(wrapper, (1.0, 0.0))
     assert info["target_success"] == 0.0
     assert info["target_reached_at"] == 2
 
