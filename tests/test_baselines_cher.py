@@ -118,3 +118,12 @@ def test_late_buffer_batches_prefer_real_goals() -> None:
     buffer = _filled_buffer(lambda_start=1e6, subset_size=0, candidate_factor=4.0)
     goal = buffer.sample(8).observations["desired_goal"].numpy()
     assert int(np.all(goal == 12.5, axis=1).sum()) == 7
+
+
+def test_the_buffer_keeps_the_goals_of_the_picked_batches() -> None:
+    # the critic trains on the picked candidates: the phase's goals are the two batches' (raw,
+    # no normaliser here), each with its 7 real goals (12.5, 12.5) as above
+    buffer = _filled_buffer(lambda_start=1e6, subset_size=0, candidate_factor=4.0)
+    goals = [buffer.sample(8).observations["desired_goal"].numpy() for _ in range(2)]
+    np.testing.assert_array_equal(buffer.phase_goals(), np.concatenate(goals))
+    assert int(np.all(buffer.phase_goals() == 12.5, axis=1).sum()) == 14

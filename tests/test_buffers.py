@@ -119,3 +119,51 @@ def test_fraction_zero_is_plain_her_sampling() -> None:
     buffer = _buffer(feed, capacity_episodes=10, related_fraction=0.0)
     _fill(buffer, feed, range(5))
     np.testing.assert_array_equal(_sampled_episodes(buffer), np.arange(5))
+
+
+def test_the_buffer_keeps_the_raw_goals_of_its_last_update_phase() -> None:
+    """``phase_goals``: every batch's desired goals since the last ``add()``, as the critic
+    sees them before normalisation. With strategy ``final`` each is known by hand from the
+    sampled transition's episode ``k`` (observation = (k, t)): a real transition keeps its
+    stored goal (14.5, 14.5), a relabelled one gets the episode's final achieved goal
+    (10.5, y_k); of 10, int(0.8 * 10) = 8 are relabelled, the 2 real ones come first."""
+    from gsrl.sb3.normalize import GoalVecNormalize
+
+    feed = _feed()
+    buffer = _buffer(feed, capacity_episodes=10, related_fraction=0.5,
+                     goal_selection_strategy="final")
+    _fill(buffer, feed, range(3))
+    norm = GoalVecNormalize(DummyVecEnv([lambda: make_env("PointMaze-U")]))
+    norm.obs_rms["achieved_goal"].mean[:] = 7.5   # shared with desired_goal
+    norm.obs_rms["achieved_goal"].var[:] = 4.0
+    assert buffer.phase_goals().shape == (0, 2)
+
+    def by_hand(batch) -> np.ndarray:
+        episode = np.rint(batch.observations["observation"][:, 0].numpy()).astype(int)
+        final = np.stack([np.full(10, 10.5), (episode % 3) * 5 + 0.5], axis=1)
+        return np.concatenate([np.full((2, 2), 14.5), final[2:]]).astype(np.float32)
+
+    np.random.seed(3)  # noqa: NPY002
+    first = buffer.sample(10)                 # raw (no normaliser)
+    second = buffer.sample(10, env=norm)      # normalised for the critic
+    np.testing.assert_array_equal(first.observations["desired_goal"].numpy(), by_hand(first))
+    np.testing.assert_array_equal(buffer.phase_goals(),
+                                  np.concatenate([by_hand(first), by_hand(second)]))
+    np.testing.assert_allclose(second.observations["desired_goal"].numpy(),
+                               (by_hand(second) - 7.5) / 2.0, rtol=1e-4)
+    # an add() ends the phase: its goals are kept until the next batch starts a new one
+    _fill(buffer, feed, range(3, 4))
+    assert len(buffer.phase_goals()) == 20
+    third = buffer.sample(10)
+    np.testing.assert_array_equal(buffer.phase_goals(), by_hand(third))
+
+
+def test_the_route_to_a_goal_is_the_graphs_shortest_one_from_the_start() -> None:
+    feed = _feed()
+    assert feed.route_cells(np.array([3.5, 0.5])) is None      # no episode started
+    _fill(feed=feed, buffer=_buffer(feed, capacity_episodes=10), episodes=range(1))
+    phi = feed.discretiser
+    feed.start_episode({"observation": np.zeros(2), "achieved_goal": np.array([0.5, 0.5])})
+    route = feed.route_cells(np.array([3.2, 0.9]))                # row 0: 0.5, 1.5, 2.5, 3.5
+    assert route == [int(phi(np.array([x, 0.5]))) for x in (0.5, 1.5, 2.5, 3.5)]
+    assert feed.route_cells(np.array([3.5, 5.5])) is None       # never visited

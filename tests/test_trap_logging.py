@@ -207,3 +207,59 @@ def test_the_episode_stats_log_the_route_and_the_pursued_target() -> None:
     assert logger.means["route/value_rise"] == [1.0, 1.0]
     assert logger.means["route/value_start"] == [-3.0, -3.0]
     np.testing.assert_allclose(seen[0], np.repeat(target[None], 4, axis=0))
+
+
+def test_the_episode_stats_log_what_the_critic_was_trained_on_by_hand() -> None:
+    """``replay/``: of the last update phase's goals (two batches, 8 goals), 3 lie in the
+    target's cell 13 = (3, 1) and 5 on the map's route 0 -> 4 -> 8 -> 12 -> 13 to it."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from gsrl.sb3.callbacks import EpisodeStatsCallback
+    from gsrl.sb3.her_buffer import GoalHerReplayBuffer
+
+    feed = _feed()
+    feed.start_episode(_obs(0.5, 0.5))
+    for x, y in ((1.5, 0.5), (2.5, 0.5), (3.5, 0.5), (3.5, 1.5)):
+        feed.step(None, _obs(x, y))
+    feed.start_episode(_obs(0.5, 0.5))
+    assert feed.route_cells(np.array([3.5, 1.5])) == [0, 4, 8, 12, 13]
+    env = DummyVecEnv([lambda: make_env("PointMaze-U")])
+    buffer = GoalHerReplayBuffer(100, env.observation_space, env.action_space, env)
+    cb = EpisodeStatsCallback(feed)
+    logger = _Logger()
+    cb.model = SimpleNamespace(logger=logger, replay_buffer=buffer)  # type: ignore[assignment]
+    end = {"target_goal": np.array([3.5, 1.5]), "target_reached_at": -1}
+    cb.locals = {"dones": np.array([True]), "infos": [end]}
+    cb._on_step()                                   # no update phase yet: nothing
+    assert not any(k.startswith("replay/") for k in logger.means)
+    goals = np.array([[3.2, 1.1], [3.9, 1.9], [3.5, 1.5],    # cell 13, the target's
+                      [0.2, 0.7], [2.5, 0.5],                # cells 0 and 8, on the route
+                      [0.5, 3.5], [1.5, 1.5], [2.5, 2.5]],   # cells 3, 5, 10
+                     dtype=np.float32)
+    buffer.record_batch_goals(goals[:5])
+    buffer.record_batch_goals(goals[5:])
+    cb._on_step()
+    unmapped = {"target_goal": np.array([0.5, 3.5]), "target_reached_at": -1}   # cell 3
+    cb.locals = {"dones": np.array([True]), "infos": [unmapped]}
+    cb._on_step()
+    assert logger.means["replay/target_goal_share"] == [3 / 8, 1 / 8]
+    assert logger.means["replay/route_goal_share"] == [5 / 8]   # no route to cell 3
+
+
+def test_a_far_goal_run_logs_its_replay_shares(tmp_path: Path) -> None:
+    """The same keys from a tiny far-goal run (values of the other keys: the same-seed and
+    resume tests, and tests/test_gsrl_paper_variant.py's recording)."""
+    config = TrainConfig(env="PointMaze-U-Far", algo="gsrl", steps=1200, batch_size=32,
+                         buffer_size=20_000, net_arch=(32, 32), gradient_steps=2,
+                         learning_starts=200, eval_freq=1200, eval_episodes=1,
+                         progress_bar=False, threads=1)
+    train(config, tmp_path / "run", echo=False)
+    with (tmp_path / "run" / "progress.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    target = [float(r["replay/target_goal_share"]) for r in rows
+              if r.get("replay/target_goal_share")]
+    assert target and all(0.0 <= v <= 1.0 for v in target)
+    for r in rows:
+        if r.get("replay/route_goal_share"):
+            assert float(r["replay/target_goal_share"]) <= float(r["replay/route_goal_share"]) \
+                <= 1.0

@@ -205,6 +205,8 @@ class CHERReplayBuffer(GoalHerReplayBuffer):
                                    proximity_similarity(distance), batch_size, self.lam,
                                    self.subset_size, self.rng)
         self.batches_sampled += 1
+        # the critic trains on the picked candidates: their raw goals, in the order of goals
+        self.record_batch_goals(self._batch_goals(real_batch, real_env)[picked])
         index = th.as_tensor(picked, device=real.actions.device)
 
         def pick(a: th.Tensor, b: th.Tensor) -> th.Tensor:

@@ -92,13 +92,22 @@ class GraphFeed:
             or ``None``: no episode started, the goal's cell is not reachable on the map, or a
             cell of the route has no representative
         """
-        if self.start_cell is None:
-            return None
-        cell = int(self.discretiser(np.asarray(goal, dtype=np.float64).reshape(-1)))
-        path = self.graph.shortest_path(self.start_cell, cell)
+        path = self.route_cells(goal)
         if path is None or not np.all(self.graph.has_representative(path)):
             return None
         return self.graph.representatives(path)
+
+    def route_cells(self, goal: np.ndarray) -> list[int] | None:
+        """The cells of the map's shortest route (BFS hops along recorded transitions) from
+        the current episode's start cell to ``goal``'s cell, both ends included.
+
+        :return: ``[start, ..., goal's cell]``, or ``None``: no episode started, or the goal's
+            cell is not reachable on the map
+        """
+        if self.start_cell is None:
+            return None
+        cell = int(self.discretiser(np.asarray(goal, dtype=np.float64).reshape(-1)))
+        return self.graph.shortest_path(self.start_cell, cell)
 
     def goal_report(self, behaviour_goal: np.ndarray, target_goal: np.ndarray
                     ) -> dict[str, float]:

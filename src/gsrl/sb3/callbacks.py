@@ -9,9 +9,11 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
+from gsrl.core.replay_goals import replay_goal_report
 from gsrl.core.route_values import route_value_report
 from gsrl.proposers.base import GoalProposer, ValueFunction
 from gsrl.proposers.graph_feed import GraphFeed
+from gsrl.sb3.her_buffer import GoalHerReplayBuffer
 
 EVAL_STREAM = 1
 """stream id of the main evaluation env's seed (:func:`evaluation_seed`)"""
@@ -62,7 +64,14 @@ class EpisodeStatsCallback(BaseCallback):
     - with ``values``: ``route/hops``, ``route/value_start``, ``route/value_bound``,
       ``route/value_rise``: the critic's value of the episode's real target along the map's
       shortest route to it from the start cell (that of the episode the VecEnv has just
-      reset), when the target's cell is on the map (:mod:`gsrl.core.route_values`).
+      reset), when the target's cell is on the map (:mod:`gsrl.core.route_values`);
+    - ``replay/target_goal_share``, ``replay/route_goal_share``: of the desired goals the
+      critic was trained on in the last update phase (the batches after the previous
+      episode, relabelled goals included:
+      :meth:`~gsrl.sb3.her_buffer.GoalHerReplayBuffer.phase_goals`), the share whose cell is
+      the episode's real target's, and the share on the map's shortest route to it from the
+      start cell (the same route as ``route/``; logged when there is one)
+      (:mod:`gsrl.core.replay_goals`).
 
     Reads the infos written by :class:`gsrl.sb3.wrappers.BehaviourGoalWrapper`.
 
@@ -107,8 +116,11 @@ class EpisodeStatsCallback(BaseCallback):
                 self.logger.record_mean("rollout/pursued_target_success", target_success)
                 if reached_any is not None:
                     self.logger.record_mean("rollout/pursued_target_reached_any", reached_any)
-            if self.values is not None and self.feed is not None and "target_goal" in info:
-                self._record_route(np.asarray(info["target_goal"], dtype=np.float64))
+            if self.feed is not None and "target_goal" in info:
+                target = np.asarray(info["target_goal"], dtype=np.float64)
+                if self.values is not None:
+                    self._record_route(target)
+                self._record_replay(target)
             if "behaviour_goal" in info and "target_goal" in info:
                 d = float(np.linalg.norm(np.asarray(info["behaviour_goal"])
                                          - np.asarray(info["target_goal"])))
@@ -128,6 +140,19 @@ class EpisodeStatsCallback(BaseCallback):
                 self.logger.record_mean("related/episodes", float(related))
         return True
 
+    def _record_replay(self, target: np.ndarray) -> None:
+        assert self.feed is not None
+        buffer = getattr(self.model, "replay_buffer", None)
+        if not isinstance(buffer, GoalHerReplayBuffer):
+            return
+        goals = buffer.phase_goals()
+        if len(goals) == 0:   # no update phase yet (learning_starts)
+            return
+        phi = self.feed.discretiser
+        report = replay_goal_report(np.asarray(phi(goals)),
+                                    int(phi(target.reshape(-1))), self.feed.route_cells(target))
+        for key, value in report.items():
+            self.logger.record_mean(key, value)
 
     def _record_route(self, target: np.ndarray) -> None:
         assert self.feed is not None and self.values is not None

@@ -11,6 +11,11 @@ A transition whose info carries ``stored_goal`` and ``stored_reward``
 (:class:`~gsrl.sb3.wrappers.WaypointWrapper` with ``gsrl.target_route``) is stored with that
 desired goal, in its observation and next observation, and that reward, instead of the goal
 the policy acted for.
+
+The buffer also keeps the desired goals of every batch of the last update phase, as the critic
+is trained on them (after HER's relabelling, in raw goal coordinates:
+:meth:`GoalHerReplayBuffer.phase_goals`), for the ``replay/`` figures
+(:mod:`gsrl.core.replay_goals`). Recording them reads what sampling drew and draws nothing.
 """
 
 from __future__ import annotations
@@ -47,18 +52,64 @@ def stored_goals(obs: dict[str, np.ndarray], next_obs: dict[str, np.ndarray],
 
 class GoalHerReplayBuffer(HerReplayBuffer):
     """:class:`~stable_baselines3.HerReplayBuffer` with the valid indices cached between
-    ``add()`` calls; the base of GSRL's and CHER's buffers."""
+    ``add()`` calls, and the desired goals of the last update phase's batches kept
+    (:meth:`phase_goals`); the base of GSRL's and CHER's buffers."""
 
     def __init__(self, *args: Any, **kwargs: Any):
         super().__init__(*args, **kwargs)
         self._valid_cache: np.ndarray | None = None
+        # raw desired goals of each batch of the last update phase; an add() since the last
+        # batch ends that phase (the next batch starts a new one)
+        self._phase_batches: list[np.ndarray] = []
+        self._phase_ended = False
+        self._virtual_goals: np.ndarray | None = None   # the last _sample_goals() result
 
     def add(self, obs: dict[str, np.ndarray], next_obs: dict[str, np.ndarray],  # type: ignore[override]
             action: np.ndarray, reward: np.ndarray, done: np.ndarray,
             infos: list[dict[str, Any]]) -> None:
         self._valid_cache = None   # a finished or overwritten episode changes the valid set
+        self._phase_ended = True
         obs, next_obs, reward = stored_goals(obs, next_obs, reward, infos)
         super().add(obs, next_obs, action, reward, done, infos)
+
+    def phase_goals(self) -> np.ndarray:
+        """The desired goals of every batch sampled in the last update phase (the batches
+        since the ``add()`` before them), as the critic was trained on them: real transitions'
+        stored goals and HER's relabelled ones, in raw goal coordinates (before the input
+        normaliser), batch after batch.
+
+        :return: shape ``(n, goal_dim)``; ``n = 0`` before the first batch
+        """
+        if not self._phase_batches:
+            stored = self.observations["desired_goal"]
+            return np.zeros((0, *stored.shape[2:]), dtype=stored.dtype)
+        return np.concatenate(self._phase_batches)
+
+    def record_batch_goals(self, goals: np.ndarray) -> None:
+        """Add one sampled batch's desired goals to the update phase's (:meth:`phase_goals`);
+        the first batch after an ``add()`` starts a new phase.
+
+        :param goals: the batch's raw desired goals, shape ``(batch_size, goal_dim)``
+        """
+        if self._phase_ended:
+            self._phase_batches = []
+            self._phase_ended = False
+        self._phase_batches.append(goals)
+
+    def _sample_goals(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
+        """SB3's relabelling goals, kept for :meth:`_batch_goals` (the same draws)."""
+        goals = super()._sample_goals(batch_indices, env_indices)
+        self._virtual_goals = goals
+        return goals
+
+    def _batch_goals(self, real_batch: np.ndarray, real_env: np.ndarray) -> np.ndarray:
+        """The raw desired goals of a batch just built: the real transitions' stored goals,
+        then the goals ``_get_virtual_samples`` relabelled with (its last call's); a copy."""
+        virtual = self._virtual_goals
+        assert virtual is not None, "_get_virtual_samples() must come first"
+        self._virtual_goals = None
+        return np.concatenate((self.observations["desired_goal"][real_batch, real_env],
+                               virtual))
 
     def truncate_last_trajectory(self) -> None:
         self._valid_cache = None
@@ -90,12 +141,14 @@ class GoalHerReplayBuffer(HerReplayBuffer):
     def samples_at(self, batch_indices: np.ndarray, env_indices: np.ndarray,
                    env: VecNormalize | None = None) -> DictReplayBufferSamples:
         """The batch of these transitions: the first ``int(her_ratio * n)`` relabelled by HER
-        (``_get_virtual_samples``), the rest as stored (``_get_real_samples``), real first."""
+        (``_get_virtual_samples``), the rest as stored (``_get_real_samples``), real first;
+        its raw desired goals join the update phase's (:meth:`record_batch_goals`)."""
         nb_virtual = int(self.her_ratio * len(batch_indices))
         virtual_batch, real_batch = np.split(batch_indices, [nb_virtual])
         virtual_env, real_env = np.split(env_indices, [nb_virtual])
         real = self._get_real_samples(real_batch, real_env, env)
         virtual = self._get_virtual_samples(virtual_batch, virtual_env, env)
+        self.record_batch_goals(self._batch_goals(real_batch, real_env))
         return DictReplayBufferSamples(
             observations={k: th.cat((real.observations[k], virtual.observations[k]))
                           for k in virtual.observations},
