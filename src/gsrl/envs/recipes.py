@@ -92,7 +92,8 @@ _MAZE = {**PAPER_UPDATES, **PLAIN_BACKBONE,
          "steps": 100_000, "eval_freq": 5000, "checkpoint_every": 10_000}
 
 # FetchPush with the HER code's settings at two MPI workers' sample throughput, in one process
-# (docs/results/fetchpush_her_recipe_500k, docs/results/fetchpush_gsrl_vs_her_500k).
+# (docs/results/fetchpush_her_recipe_500k, docs/results/fetchpush_gsrl_vs_her_500k,
+# docs/results/fetchpush_default_command_2seeds).
 _FETCH = {
     "train_episode_steps": 50,   # the env's own episode length (F.2: 200)
     "eval_episode_steps": 50,    # success at the last of 50 steps (F.2: 500)
@@ -119,8 +120,9 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
         "fetch", default=_FETCH,
         paper={**PAPER_UPDATES, **HER_BACKBONE,
                "steps": 500_000, "eval_freq": 25_000, "checkpoint_every": 50_000},
-        result="FetchPush: 0.5 eval success at 400k (HER) and 150k (GSRL), 2/2 seeds; the paper "
-               "recipe stays at chance for 500k (docs/results/fetchpush_gsrl_vs_her_500k)"),
+        result="FetchPush: 0.5 eval success at 250k / 475k (HER) and 150k / 175k (GSRL's policy "
+               "alone), 2/2 seeds, `gsrl train --env FetchPush` with nothing else; the paper "
+               "recipe stays at chance for 500k (docs/results/fetchpush_default_command_2seeds)"),
     "ant": RecipeFamily(
         "ant", default=BASE, paper=BASE,
         result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps "

@@ -87,14 +87,16 @@ def _robotic(name: str, what: str, env: str, budget: str, full_budget: str,
         notes=(note,))
 
 
-# FetchPush's recipe: 500k steps; the sweeps measured 17 ms per env step with two runs side by
-# side (docs/results/fetchpush_gsrl_vs_her_500k): 2.4 h per pair of runs
-_FETCH_BUDGET = ("5 algos x 2 seeds x the recipe's 500k steps = 5M env steps: about 12 h with "
-                 "2 workers (17 ms per env step, two runs side by side)")
-_FETCH_FULL = "5 algos x 10 seeds x 500k steps: about 2.5 days with 2 workers"
-_FETCH_NOTE = ("the recipe learns FetchPush: HER reached 0.5 at 400k, GSRL at 150k (2 of 2 "
-               "seeds, docs/results/fetchpush_gsrl_vs_her_500k); --set recipe=paper: the paper's "
-               "settings, under which HER stays at chance for 500k")
+# FetchPush's recipe: 500k steps; sweeps measured 8.6 and 17 ms per env step with two runs side
+# by side on two 2-core machines (docs/results/fetchpush_default_command_2seeds,
+# docs/results/fetchpush_gsrl_vs_her_500k): 1.2-2.4 h per pair of runs
+_FETCH_BUDGET = ("5 algos x 2 seeds x the recipe's 500k steps = 5M env steps: about 6-12 h with "
+                 "2 workers (8.6-17 ms per env step measured, two runs side by side)")
+_FETCH_FULL = "5 algos x 10 seeds x 500k steps: about 1.25-2.5 days with 2 workers"
+_FETCH_NOTE = ("the recipe learns FetchPush: HER reached 0.5 at 250k / 475k, GSRL's policy alone "
+               "at 150k / 175k (2 of 2 seeds, docs/results/fetchpush_default_command_2seeds); "
+               "--set recipe=paper: the paper's settings, under which HER stays at chance for "
+               "500k")
 _ANT_BUDGET = ("5 algos x 2 seeds x the recipe's 100k steps = 1M env steps: about 1-1.5 h with 2 "
                "workers (estimated from the measured AntMaze rates)")
 _ANT_FULL = "5 algos x 10 seeds x 100k steps: about 5-7 h with 2 workers"
