@@ -92,7 +92,11 @@ class GraphFeed:
             or ``None``: no episode started, the goal's cell is not reachable on the map, or a
             cell of the route has no representative
         """
-        path = self.route_cells(goal)
+        return self.route_points(self.route_cells(goal))
+
+    def route_points(self, path: list[int] | None) -> tuple[np.ndarray, np.ndarray] | None:
+        """The representative observations and achieved goals of a route's cells
+        (:meth:`route_cells`), or ``None``: no route, or a cell without a representative."""
         if path is None or not np.all(self.graph.has_representative(path)):
             return None
         return self.graph.representatives(path)

@@ -118,9 +118,10 @@ class EpisodeStatsCallback(BaseCallback):
                     self.logger.record_mean("rollout/pursued_target_reached_any", reached_any)
             if self.feed is not None and "target_goal" in info:
                 target = np.asarray(info["target_goal"], dtype=np.float64)
+                route = self.feed.route_cells(target)   # one BFS for both reports
                 if self.values is not None:
-                    self._record_route(target)
-                self._record_replay(target)
+                    self._record_route(target, route)
+                self._record_replay(target, route)
             if "behaviour_goal" in info and "target_goal" in info:
                 d = float(np.linalg.norm(np.asarray(info["behaviour_goal"])
                                          - np.asarray(info["target_goal"])))
@@ -140,7 +141,7 @@ class EpisodeStatsCallback(BaseCallback):
                 self.logger.record_mean("related/episodes", float(related))
         return True
 
-    def _record_replay(self, target: np.ndarray) -> None:
+    def _record_replay(self, target: np.ndarray, route: list[int] | None) -> None:
         assert self.feed is not None
         buffer = getattr(self.model, "replay_buffer", None)
         if not isinstance(buffer, GoalHerReplayBuffer):
@@ -150,13 +151,13 @@ class EpisodeStatsCallback(BaseCallback):
             return
         phi = self.feed.discretiser
         report = replay_goal_report(np.asarray(phi(goals)),
-                                    int(phi(target.reshape(-1))), self.feed.route_cells(target))
+                                    int(phi(target.reshape(-1))), route)
         for key, value in report.items():
             self.logger.record_mean(key, value)
 
-    def _record_route(self, target: np.ndarray) -> None:
+    def _record_route(self, target: np.ndarray, cells: list[int] | None) -> None:
         assert self.feed is not None and self.values is not None
-        route = self.feed.route_to(target)
+        route = self.feed.route_points(cells)
         if route is None:
             return
         obs, ag = route
