@@ -167,3 +167,90 @@ def test_the_route_to_a_goal_is_the_graphs_shortest_one_from_the_start() -> None
     route = feed.route_cells(np.array([3.2, 0.9]))                # row 0: 0.5, 1.5, 2.5, 3.5
     assert route == [int(phi(np.array([x, 0.5]))) for x in (0.5, 1.5, 2.5, 3.5)]
     assert feed.route_cells(np.array([3.5, 5.5])) is None       # never visited
+
+
+def _fill_with_targets(buffer: RelatedHerReplayBuffer, feed: GraphFeed,
+                       episodes: range) -> None:
+    """As :func:`_fill`, each episode's info naming its own target (e + 0.5, y_e + 0.25) next to
+    its own row y_e, which the stored desired goal (14.5, 14.5, the behaviour goal) hides."""
+    for e in episodes:
+        path = _path(e)
+        target = np.array([e + 0.5, path[0, 1] + 0.25], np.float32)
+        feed.start_episode({"observation": np.array([e, 0.0]), "achieved_goal": path[0]})
+        for t in range(EP_LEN):
+            nxt = _obs(e, t + 1, path[t + 1])
+            feed.step(np.zeros(2), {"observation": nxt["observation"][0],
+                                    "achieved_goal": path[t + 1]})
+            buffer.add(_obs(e, t, path[t]), nxt, np.zeros((1, 2), np.float32),
+                       np.array([-1.0]), np.array([t == EP_LEN - 1]), [{"target_goal": target}])
+
+
+def test_target_relabel_replaces_hers_goals_by_the_episodes_own_target() -> None:
+    """With ``target_relabel=1`` every relabelled goal is its episode's own target, read off the
+    stored info, never the stored (behaviour) goal; its reward is recomputed for it: transition
+    t of episode k ends at (t + 1.5, y_k), within the success radius 1 of (k + 0.5, y_k + 0.25)
+    only for t = k - 1 (reward 0; -1 otherwise). The 2 real transitions of a batch of 10 keep
+    their stored goal and reward."""
+    feed = _feed()
+    buffer = _buffer(feed, capacity_episodes=10, related_fraction=0.0, target_relabel=1.0)
+    _fill_with_targets(buffer, feed, range(4))
+    np.random.seed(0)  # noqa: NPY002
+    rewarded = 0
+    for _ in range(40):
+        batch = buffer.sample(10)
+        episode, t = np.rint(batch.observations["observation"].numpy()).astype(int).T
+        goals = batch.observations["desired_goal"].numpy()
+        np.testing.assert_array_equal(goals[:2], np.full((2, 2), 14.5, np.float32))
+        np.testing.assert_array_equal(goals[2:], np.stack(
+            [episode[2:] + 0.5, (episode[2:] % 3) * 5 + 0.75], axis=1).astype(np.float32))
+        np.testing.assert_array_equal(batch.next_observations["desired_goal"].numpy(), goals)
+        rewards = batch.rewards.numpy()[:, 0]
+        np.testing.assert_array_equal(rewards[:2], [-1.0, -1.0])
+        np.testing.assert_array_equal(rewards[2:], np.where(t[2:] == episode[2:] - 1, 0.0, -1.0))
+        rewarded += int(np.sum(rewards[2:] == 0.0))
+    assert rewarded > 0
+    np.testing.assert_array_equal(buffer.phase_goals()[-8:], goals[2:])
+
+
+def test_target_relabel_replaces_that_share_and_zero_changes_no_draw() -> None:
+    """A share of 0.25 replaces ~25% of HER's goals; 0 keeps SB3's goals and random draws (the
+    same seed samples the same batch as a buffer built without the key)."""
+    feed = _feed()
+    buffer = _buffer(feed, capacity_episodes=10, related_fraction=0.0, target_relabel=0.25)
+    _fill_with_targets(buffer, feed, range(4))
+    np.random.seed(1)  # noqa: NPY002
+    goals = np.concatenate([buffer.sample(100).observations["desired_goal"].numpy()[20:]
+                            for _ in range(20)])
+    own = np.isclose(goals[:, 1] % 5, 0.75)
+    assert np.mean(own) == pytest.approx(0.25, abs=0.03)
+
+    batches = []
+    for kwargs in ({}, {"target_relabel": 0.0}):
+        feed = _feed()
+        plain = _buffer(feed, capacity_episodes=10, related_fraction=0.0, **kwargs)
+        _fill_with_targets(plain, feed, range(4))
+        assert plain.target_goals is None
+        np.random.seed(2)  # noqa: NPY002
+        batches.append(plain.sample(50).observations["desired_goal"].numpy())
+    np.testing.assert_array_equal(*batches)
+    assert not np.any(np.isclose(batches[0][:, 1] % 5, 0.75))
+
+
+def test_the_own_targets_survive_a_checkpoint() -> None:
+    from gsrl.sb3.checkpoint import capture_buffer, restore_buffer
+
+    feed = _feed()
+    buffer = _buffer(feed, capacity_episodes=10, target_relabel=0.5)
+    _fill_with_targets(buffer, feed, range(3))
+    json_state, arrays, extra = capture_buffer(buffer)
+    assert "target_goals" not in extra and arrays["buffer.target_goals"].shape == (30, 1, 2)
+    fresh = _buffer(_feed(), capacity_episodes=10, target_relabel=0.5)
+    restore_buffer(fresh, json_state, arrays)
+    assert fresh.target_goals is not None and buffer.target_goals is not None
+    np.testing.assert_array_equal(fresh.target_goals, buffer.target_goals)
+    assert fresh.target_goals[25, 0].tolist() == [2.5, 10.75]
+
+
+def test_a_bad_target_relabel_share_is_refused() -> None:
+    with pytest.raises(ValueError, match="target_relabel"):
+        _buffer(_feed(), capacity_episodes=10, target_relabel=1.5)

@@ -263,3 +263,37 @@ def test_a_far_goal_run_logs_its_replay_shares(tmp_path: Path) -> None:
         if r.get("replay/route_goal_share"):
             assert float(r["replay/target_goal_share"]) <= float(r["replay/route_goal_share"]) \
                 <= 1.0
+
+
+def test_target_relabel_puts_the_real_target_into_the_replay(tmp_path: Path) -> None:
+    """The same tiny run with ``target_relabel=0.5``: half of HER's relabelled goals (0.8 of a
+    batch) are the far target, so its cell's share of the replayed goals is at least ~0.4 in
+    every update phase, far above the run without it."""
+    shares = {}
+    for share in (0.0, 0.5):
+        config = TrainConfig(env="PointMaze-U-Far", algo="gsrl", steps=1200, batch_size=32,
+                             buffer_size=20_000, net_arch=(32, 32), gradient_steps=2,
+                             learning_starts=200, eval_freq=1200, eval_episodes=1,
+                             progress_bar=False, threads=1, target_relabel=share)
+        train(config, tmp_path / f"run{share}", echo=False)
+        with (tmp_path / f"run{share}" / "progress.csv").open() as f:
+            shares[share] = [float(r["replay/target_goal_share"]) for r in csv.DictReader(f)
+                             if r.get("replay/target_goal_share")]
+    assert shares[0.5] and min(shares[0.5]) >= 0.25
+    assert np.mean(shares[0.5]) >= 0.3 > np.mean(shares[0.0]) + 0.15
+
+
+def test_the_wrapper_names_the_episodes_own_target_at_every_step() -> None:
+    env = make_env("PointMaze-U-Far")
+
+    class Elsewhere(GoalProposer):
+        def choose(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+            return np.array([1.0, 1.0], np.float32)
+
+    wrapper = BehaviourGoalWrapper(env, Elsewhere())
+    obs, _ = wrapper.reset(seed=0)
+    target = env.unwrapped._goal.copy()
+    assert not np.allclose(obs["desired_goal"], target)
+    for _ in range(3):
+        info = wrapper.step(np.zeros(2, np.float32))[4]
+        np.testing.assert_array_equal(info["target_goal"], target)

@@ -242,6 +242,10 @@ class TrainConfig:
         "HER virtual goals per real transition (4 -> relabel probability 0.8, F.3)")
     goal_selection_strategy: Literal["future", "final", "episode"] = key("future", help=
         "HER relabelling strategy: future, final, episode")
+    target_relabel: float = key(0.0, ge=0.0, le=1.0, help=
+        "beyond the paper: share of HER's relabelling goals replaced by the transition's own "
+        "target (the env's goal of its episode, which behaviour goals hide from the replay), its "
+        "reward recomputed; 0 = SB3's HER")
     dqn: DQNConfig = section(DQNConfig, "DQN-only settings")
     gsrl: GSRLConfig = section(GSRLConfig, "GSRL-only settings")
     cher: CHERConfig = section(CHERConfig, "CHER-only settings")

@@ -26,6 +26,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from gsrl.config import ConfigError, TrainConfig
 from gsrl.proposers.base import ValueFunction
 from gsrl.sb3.extractors import BoundsScaledExtractor
+from gsrl.sb3.her_buffer import GoalHerReplayBuffer
 from gsrl.sb3.her_update import HERUpdateMixin, return_bounds
 from gsrl.sb3.policies import DQNGoalPolicy, SACGoalPolicy, TD3GoalPolicy
 
@@ -183,6 +184,11 @@ def make_model(config: TrainConfig, env: VecEnv,
                           f"(got {backbone}: SB3's own update)")
     buffer_kwargs = {"n_sampled_goal": config.n_sampled_goal,
                      "goal_selection_strategy": config.goal_selection_strategy}
+    if config.target_relabel > 0:
+        if not issubclass(replay_buffer_class, GoalHerReplayBuffer):
+            raise ConfigError(f"target_relabel={config.target_relabel} needs a "
+                              f"GoalHerReplayBuffer, not {replay_buffer_class.__name__}")
+        buffer_kwargs["target_relabel"] = config.target_relabel
     buffer_kwargs.update(replay_buffer_kwargs or {})
     common: dict[str, Any] = dict(
         policy="MultiInputPolicy",

@@ -51,6 +51,7 @@ _BUFFER_BASE_ATTRS = frozenset({
     "handle_timeout_termination", "env", "copy_info_dict", "goal_selection_strategy",
     "n_sampled_goal", "her_ratio", "infos", "_current_ep_start",
     "_valid_cache",   # GoalHerReplayBuffer's valid indices, recomputed from ep_length
+    "target_goals",   # GoalHerReplayBuffer's own targets (target_relabel > 0): filled rows only
 })
 
 
@@ -118,6 +119,8 @@ def capture_buffer(buffer: HerReplayBuffer) -> tuple[dict[str, Any], dict[str, n
         for key, value in getattr(buffer, name).items():
             arrays[f"buffer.{name}.{key}"] = np.array(value[:n], copy=True)
     arrays["buffer._current_ep_start"] = buffer._current_ep_start.copy()
+    if getattr(buffer, "target_goals", None) is not None:
+        arrays["buffer.target_goals"] = np.array(buffer.target_goals[:n], copy=True)
     json_state = {"pos": int(buffer.pos), "full": bool(buffer.full), "rows": int(n),
                   "buffer_size": int(buffer.buffer_size), "class": type(buffer).__name__}
     extra = {k: v for k, v in vars(buffer).items() if k not in _BUFFER_BASE_ATTRS}
@@ -141,6 +144,8 @@ def restore_buffer(buffer: HerReplayBuffer, json_state: dict[str, Any], arrays: 
         for key, value in getattr(buffer, name).items():
             value[:n] = arrays[f"buffer.{name}.{key}"]
     buffer._current_ep_start[:] = arrays["buffer._current_ep_start"]
+    if getattr(buffer, "target_goals", None) is not None:
+        buffer.target_goals[:n] = arrays["buffer.target_goals"]
     if hasattr(buffer, "_valid_cache"):
         buffer._valid_cache = None
     buffer.pos = int(json_state["pos"])

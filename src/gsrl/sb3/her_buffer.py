@@ -12,6 +12,12 @@ A transition whose info carries ``stored_goal`` and ``stored_reward``
 desired goal, in its observation and next observation, and that reward, instead of the goal
 the policy acted for.
 
+With ``target_relabel`` > 0 (the config key of that name) the buffer also stores each
+transition's *own target*, ``info["target_goal"]`` (the env's desired goal of the episode, which
+:class:`~gsrl.sb3.wrappers.BehaviourGoalWrapper` replaces by the behaviour goal in what the
+policy sees and the buffer stores), and replaces that share of HER's relabelling goals by it,
+transition by transition; SB3 recomputes their rewards as for any relabelled goal.
+
 The buffer also keeps the desired goals of every batch of the last update phase, as the critic
 is trained on them (after HER's relabelling, in raw goal coordinates:
 :meth:`GoalHerReplayBuffer.phase_goals`), for the ``replay/`` figures
@@ -55,8 +61,14 @@ class GoalHerReplayBuffer(HerReplayBuffer):
     ``add()`` calls, and the desired goals of the last update phase's batches kept
     (:meth:`phase_goals`); the base of GSRL's and CHER's buffers."""
 
-    def __init__(self, *args: Any, **kwargs: Any):
+    def __init__(self, *args: Any, target_relabel: float = 0.0, **kwargs: Any):
         super().__init__(*args, **kwargs)
+        if not 0.0 <= target_relabel <= 1.0:
+            raise ValueError(f"target_relabel={target_relabel}: a share in [0, 1]")
+        self.target_relabel = float(target_relabel)
+        # each slot's own target (info["target_goal"]); only kept when it is used
+        self.target_goals: np.ndarray | None = (
+            np.zeros_like(self.observations["desired_goal"]) if self.target_relabel > 0 else None)
         self._valid_cache: np.ndarray | None = None
         # raw desired goals of each batch of the last update phase; an add() since the last
         # batch ends that phase (the next batch starts a new one)
@@ -69,6 +81,9 @@ class GoalHerReplayBuffer(HerReplayBuffer):
             infos: list[dict[str, Any]]) -> None:
         self._valid_cache = None   # a finished or overwritten episode changes the valid set
         self._phase_ended = True
+        if self.target_goals is not None:   # before the stored goal replaces the seen one
+            for i, info in enumerate(infos):
+                self.target_goals[self.pos, i] = info.get("target_goal", obs["desired_goal"][i])
         obs, next_obs, reward = stored_goals(obs, next_obs, reward, infos)
         super().add(obs, next_obs, action, reward, done, infos)
 
@@ -97,8 +112,13 @@ class GoalHerReplayBuffer(HerReplayBuffer):
         self._phase_batches.append(goals)
 
     def _sample_goals(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
-        """SB3's relabelling goals, kept for :meth:`_batch_goals` (the same draws)."""
+        """SB3's relabelling goals (the same draws), a ``target_relabel`` share of them
+        replaced by their transitions' own targets; kept for :meth:`_batch_goals`."""
         goals = super()._sample_goals(batch_indices, env_indices)
+        if self.target_goals is not None:
+            own = np.random.random_sample(len(batch_indices)) < self.target_relabel  # noqa: NPY002
+            goals = np.array(goals, copy=True)
+            goals[own] = self.target_goals[batch_indices[own], env_indices[own]]
         self._virtual_goals = goals
         return goals
 

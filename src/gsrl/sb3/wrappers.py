@@ -3,7 +3,8 @@
 Alg. 1 lines 5-10: at ``reset()`` the goal proposer chooses the episode's behaviour goal
 ``g_e``; every observation's ``desired_goal`` is replaced by it and the reward and
 ``is_success`` are recomputed for it with the env's own ``compute_reward``. The real target's
-success is kept in ``info["target_success"]`` for logging. Evaluation envs are never wrapped,
+success is kept in ``info["target_success"]`` for logging, and the target itself in every
+step's ``info["target_goal"]`` (for ``target_relabel``). Evaluation envs are never wrapped,
 so evaluation always sees the real target.
 
 Gymnasium-Robotics envs work too: their mazes report ``info["success"]`` rather than
@@ -125,6 +126,7 @@ class BehaviourGoalWrapper(gym.Wrapper):
         if self.feed is not None:
             self.feed.step(action, obs)
         info = dict(info)
+        info["target_goal"] = self.target_goal   # the episode's own target (the replay's)
         info["target_success"] = float(info.get("is_success", info.get("success", 0.0)))
         if self._target_reached_at is None and info["target_success"] > 0:
             self._target_reached_at = self._steps + 1
