@@ -54,13 +54,15 @@ METHODS: dict[str, dict[str, Any]] = {
                 "last_candidate": "boundary", "go_explore": 0.1, "reach": "none",
                 "target_share": 0.5, "give_up": 3, "depth": 1.0, "waypoint_hops": 8,
                 "waypoints_to_target": False, "eval_waypoints": True,
-                "eval_waypoint_patience": 25, "stuck_explore": 0, "target_route": False},
+                "eval_waypoint_patience": 25, "stuck_explore": 0, "target_route": False,
+                "target_share_unmapped": 0.0},
     # the paper's algorithm (Sec. 3 as docs/design.md reads it): every beyond-the-paper key off
     "paper": {"group_mode": "uncertain", "n_groups": 3, "related_fraction": 1.0,
               "certainty": "degree", "last_candidate": "always", "go_explore": 0.0,
               "reach": "none", "target_share": 0.0, "give_up": 0, "depth": 0.0,
               "waypoint_hops": 0, "waypoints_to_target": True, "eval_waypoints": False,
-              "eval_waypoint_patience": 0, "stuck_explore": 0, "target_route": False},
+              "eval_waypoint_patience": 0, "stuck_explore": 0, "target_route": False,
+              "target_share_unmapped": 0.0},
 }
 """The keys each version of GSRL sets (``gsrl.method``)."""
 

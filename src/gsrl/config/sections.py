@@ -122,6 +122,9 @@ class GSRLConfig:
     target_share: float = key(UNSET, ge=0.0, le=1.0, help=
         "beyond the paper: probability that an episode's behaviour goal is the real target g* "
         "itself, once g*'s cell is a graph node (it has been reached); 0 = always Eq. (4)")
+    target_share_unmapped: float = key(UNSET, ge=0.0, le=1.0, help=
+        "beyond the paper: the same probability while g*'s cell is not yet a graph node (HER "
+        "pursues g* in every episode from the first); 0 = explore until g* is reached")
     give_up: int = key(UNSET, ge=0, help=
         "beyond the paper: a goal cell missed this many episodes in a row ranks below every other "
         "candidate until it is reached again; 0 = never (the paper)")
