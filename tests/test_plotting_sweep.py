@@ -175,3 +175,22 @@ def test_planning_methods_get_a_panel_of_every_policy_alone(tmp_path: Path,
     assert drawn[0]["her"].get_color() == drawn[1]["her"].get_color()
     assert list(drawn[1]["gsrl (policy alone)"].get_ydata()) == [0.0, 0.4]
     assert list(drawn[0]["gsrl"].get_ydata()) == [0.5, 1.0]
+
+
+def test_long_labels_get_a_legend_column_each(tmp_path: Path, figures: list) -> None:
+    """Two legend columns under a panel while every label fits half its width; one when a label
+    is too long, so that no legend runs into the next panel's."""
+    assert plotting.legend_columns(["her (n=5, asym. 1.00)", "gsrl (n=5, asym. 1.00)"], 2) == 2
+    assert plotting.legend_columns(["x" * 23], 2) == 1
+    assert plotting.legend_columns(["x" * 22], 2) == 2
+    assert plotting.legend_columns([], 2) == 2
+    root = tmp_path / "sweep"
+    labels = ["her", "gsrl", "gsrl[norm+clip+unmapped50]"]
+    for algo in labels:
+        for seed in range(2):
+            fake_run(root, "PointMaze-U", algo, seed, [0.2, 0.6],
+                     policy_rates=None if algo == "her" else [0.0, 0.4])
+    (root / "sweep.json").write_text(json.dumps({"envs": ["PointMaze-U"], "algos": labels}))
+    plot_learning_curves(root)
+    axes = [ax for ax in figures[0].axes if ax.get_visible()]
+    assert [ax.get_legend()._ncols for ax in axes] == [1, 1]

@@ -206,6 +206,23 @@ def evaluation_panels(algos: Sequence[str]) -> list[tuple[str, list[str]]]:
 
 
 
+LEGEND_LINE_CHARS = 44
+"""Characters of legend text that fit across one learning-curve panel at font size 8."""
+
+
+def legend_columns(labels: list[str], most: int) -> int:
+    """Legend columns under a panel: ``most``, or fewer so that no row of labels is wider than
+    the panel (:data:`LEGEND_LINE_CHARS`; long labels would run into the next panel's legend).
+
+    >>> legend_columns(["her (n=5, asym. 1.00)", "gsrl (n=5, asym. 1.00)"], 2)
+    2
+    >>> legend_columns(["gsrl[norm+clip+unmapped50] (n=5, asym. 0.93)", "her (n=5)"], 2)
+    1
+    """
+    longest = max((len(label) for label in labels), default=0)
+    return max(1, min(most, LEGEND_LINE_CHARS // max(longest, 1)))
+
+
 def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = None) -> Path:
     """Fig. 6 style: evaluation success vs env steps per env panel; per algorithm the mean
     over seeds (solid), ±1 std (shaded, clipped to [0, 1]) and the asymptotic success
@@ -272,8 +289,9 @@ def plot_learning_curves(sweep_dir: str | Path, out_png: str | Path | None = Non
         if not drawn:
             _no_data(ax, "no evaluations logged")
         else:
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=1 if split else 2,
-                      fontsize=8, frameon=False)
+            labels = ax.get_legend_handles_labels()[1]
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.25),
+                      ncol=legend_columns(labels, 1 if split else 2), fontsize=8, frameon=False)
         if unevaluated:
             ax.text(0.02, 0.97, "runs without evaluation, not drawn:\n" + "\n".join(unevaluated),
                     ha="left", va="top", transform=ax.transAxes, fontsize=7.5, color="0.35")
