@@ -115,7 +115,35 @@ def test_fetchpush_with_nothing_else_is_the_recipe_measured_to_learn() -> None:
     paper = build_config(None, ["env=FetchPush", "recipe=paper"])
     assert (paper.train_episode_steps, paper.gradient_steps, paper.learning_rate) == (200, 50,
                                                                                        5e-4)
-    assert build_config(None, ["env=FetchPush-Obstacle"]).gradient_steps == 10
+    # the obstacle task: 100-step episodes (the way around the wall is longer), the same
+    # updates per env step
+    obstacle = build_config(None, ["env=FetchPush-Obstacle"])
+    assert (obstacle.train_episode_steps, obstacle.eval_episode_steps) == (100, 100)
+    assert obstacle.gradient_steps / obstacle.train_episode_steps == \
+        config.gradient_steps / config.train_episode_steps
+    assert (obstacle.batch_size, obstacle.learning_rate, obstacle.steps) == (512, 1e-3, 500_000)
+
+
+@pytest.mark.skipif(not robotics_available(), reason="needs the mujoco extra")
+def test_the_obstacle_recipes_episodes_fit_the_way_around_the_wall() -> None:
+    """The scripted pusher that knows the way needs more than FetchPush's 50 steps on the
+    obstacle task in most episodes, and is done by the recipe's 100 in most of those it solves."""
+    from gsrl.envs.robotics.fetch_push import ScriptedPusher
+
+    steps = build_config(None, ["env=FetchPush-Obstacle"]).train_episode_steps
+    env, pusher = make_env("FetchPush-Obstacle"), ScriptedPusher(wall=True)
+    first = []
+    for seed in range(10):
+        obs, _ = env.reset(seed=seed)
+        pusher.reset(obs)
+        for t in range(1, 201):
+            obs, _, _, _, info = env.step(pusher(obs))
+            if info["is_success"]:
+                first.append(t)
+                break
+    assert len(first) >= 5
+    assert sum(t > 50 for t in first) >= len(first) // 2 - 1
+    assert sum(t <= steps for t in first) >= len(first) - 1
 
 
 @pytest.mark.skipif(not robotics_available(), reason="needs the mujoco extra")

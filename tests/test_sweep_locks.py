@@ -87,12 +87,12 @@ SETS = ["batch_size=16", "net_arch=[16,16]", "gradient_steps=1", "learning_start
         "train_episode_steps=100", "checkpoint_every=200"]
 
 
-def _sweep_training(out: Path, run: Path) -> subprocess.Popen[str]:
-    """``gsrl compare`` of one long HER run in a new session, returned once its worker trains
-    ``run``."""
+def _sweep_training(out: Path, run: Path, seeds: int = 1) -> subprocess.Popen[str]:
+    """``gsrl compare`` of ``seeds`` long HER runs on one worker in a new session, returned
+    once its worker trains ``run``."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "gsrl.cli", "compare", "--envs", "PointMaze-U", "--algos", "her",
-         "--seeds", "1", "--steps", "200000", "--out", str(out), "--workers", "1",
+         "--seeds", str(seeds), "--steps", "200000", "--out", str(out), "--workers", "1",
          *[a for s in SETS for a in ("--set", s)]],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
@@ -165,3 +165,31 @@ def test_a_worker_whose_sweep_driver_dies_checkpoints_and_stops(tmp_path: Path) 
     assert "gsrl: run stopped: RunStopped: stopped by SIGTERM" in log
     assert "Exception in thread" not in log
     assert any((run / "checkpoints").iterdir())
+
+
+def test_a_worker_whose_driver_stops_starts_no_queued_run(tmp_path: Path) -> None:
+    """SIGTERM to the ``gsrl compare`` process alone, with a second run queued behind the one
+    training: the worker checkpoints the first, does not start the second (which the pool had
+    already handed it) and exits; the re-run finds the second untouched."""
+    from gsrl.run_lock import holder_of
+
+    out = tmp_path / "sweep"
+    run = out / "runs" / "PointMaze-U__her__0"
+    queued = out / "runs" / "PointMaze-U__her__1"
+    first = _sweep_training(out, run, seeds=2)
+    try:
+        worker = json.loads((run / LOCK_FILE).read_text())["pid"]
+        os.kill(first.pid, signal.SIGTERM)          # the driver only, not its process group
+        deadline = time.monotonic() + 120
+        while holder_of(run) is not None or _running(worker):
+            assert time.monotonic() < deadline, f"worker {worker} still runs"
+            time.sleep(0.2)
+        first.communicate(timeout=30)
+    finally:
+        try:
+            os.killpg(first.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert "gsrl: run stopped: RunStopped: stopped by SIGTERM" in (run / "train.log").read_text()
+    assert any((run / "checkpoints").iterdir())
+    assert not (queued / "train.log").exists() and not (queued / "progress.csv").exists()

@@ -272,7 +272,8 @@ ROBOTICS_PRESETS: dict[str, EnvPreset] = {
     "FetchPush-Obstacle": EnvPreset(
         env_id="FetchPush-Obstacle", gym_id="gsrl/FetchPush-Obstacle",
         description="FetchPush with a static wall on the table between the cube and the goal",
-        entry_point="gsrl.envs.robotics.fetch_push:FetchPushObstacleEnv", **_FETCH_COMMON),
+        entry_point="gsrl.envs.robotics.fetch_push:FetchPushObstacleEnv",
+        **{**_FETCH_COMMON, "recipe": "fetch_obstacle"}),
 }
 """The paper's MuJoCo tasks (``mujoco`` extra), by env id; registered only when
 :func:`robotics_available`."""

@@ -111,6 +111,17 @@ _FETCH = {
     "checkpoint_every": 50_000,
 }
 
+# FetchPush-Obstacle: the fetch recipe with 100-step episodes. The cube must go around the
+# wall: ScriptedPusher, which knows the way, first succeeds at steps 43-71 (7 of 10 seeded
+# episodes; 3 never) and is successful at step 50 in only 4 of 10, at step 100 in 6. The
+# updates per env step stay the fetch recipe's (20 per 100-step episode).
+_FETCH_OBSTACLE = {
+    **_FETCH,
+    "train_episode_steps": 100,
+    "eval_episode_steps": 100,
+    "gradient_steps": 20,
+}
+
 FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
     "maze": RecipeFamily(
         "maze", default=_MAZE, paper=_MAZE,
@@ -123,6 +134,12 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
         result="FetchPush: 0.5 eval success at 250k / 475k (HER) and 150k / 175k (GSRL's policy "
                "alone), 2/2 seeds, `gsrl train --env FetchPush` with nothing else; the paper "
                "recipe stays at chance for 500k (docs/results/fetchpush_default_command_2seeds)"),
+    "fetch_obstacle": RecipeFamily(
+        "fetch_obstacle", default=_FETCH_OBSTACLE,
+        paper={**PAPER_UPDATES, **HER_BACKBONE,
+               "steps": 500_000, "eval_freq": 25_000, "checkpoint_every": 50_000},
+        result="not yet measured to learn; the fetch recipe's 50-step episodes left HER and "
+               "GSRL at 0.0 for 250k steps (1 seed each, docs/results/fetchpush_obstacle)"),
     "ant": RecipeFamily(
         "ant", default=BASE, paper=BASE,
         result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps "

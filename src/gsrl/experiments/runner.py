@@ -108,6 +108,7 @@ def init_worker(threads: int = 1, stop_with_parent: bool = False) -> None:
 
 
 _ACTIVE: list[str] = []   # the run this process is training (watch_parent waits for it)
+_ORPHANED = threading.Event()   # set by watch_parent once the parent is gone: start no run
 
 
 def watch_parent(parent: int, every: float = 0.5) -> threading.Thread:
@@ -118,7 +119,9 @@ def watch_parent(parent: int, every: float = 0.5) -> threading.Thread:
     checkpoints), unless it is already stopping (a Ctrl-C reached the whole process group: a
     second signal would stop it before its checkpoint); the process exits once the run has
     ended and released its lock. A pool worker between runs exits at once (its job queue never
-    reports the parent's end, since the worker holds both of its pipe ends).
+    reports the parent's end, since the worker holds both of its pipe ends). From then on
+    :func:`run_job` starts no run: a pool worker holds the next job in its queue before the
+    current one ends, and without that rule it would train it as an orphan.
     """
     # imported here, not in the thread: an import there races the run's own imports
     from gsrl.run_state import stop_pending
@@ -126,6 +129,7 @@ def watch_parent(parent: int, every: float = 0.5) -> threading.Thread:
     def watch() -> None:
         while os.getppid() == parent:
             time.sleep(every)
+        _ORPHANED.set()
         if _ACTIVE and not stop_pending():
             os.kill(os.getpid(), signal.SIGTERM)
         while _ACTIVE:
@@ -145,6 +149,8 @@ def run_job(job: RunJob, on_checkpoint: Callable[[Path], None] | None = None) ->
     :param on_checkpoint: called with each checkpoint directory once it is written
     :return: its outcome
     """
+    if _ORPHANED.is_set():   # the sweep that asked for it is gone: leave it for the re-run
+        return RunOutcome(job.name, "held", 0.0, error="not started: its sweep driver is gone")
     path = Path(job.run_dir)
     notices: list[str] = []
     try:   # held while the run trains (train() takes it again: re-entrant)
