@@ -97,6 +97,10 @@ _FETCH_NOTE = ("the recipe learns FetchPush: HER reached 0.5 at 250k / 475k, GSR
                "at 150k / 175k (2 of 2 seeds, docs/results/fetchpush_default_command_2seeds); "
                "--set recipe=paper: the paper's settings, under which HER stays at chance for "
                "500k")
+_FETCH_OBSTACLE_NOTE = ("its own recipe (FetchPush's with 100-step episodes: the way around the "
+                        "wall takes 43-71 steps) is not yet measured to learn; with FetchPush's "
+                        "50-step episodes HER and GSRL stayed at 0.0 for 250k steps "
+                        "(docs/results/fetchpush_obstacle)")
 _ANT_BUDGET = ("5 algos x 2 seeds x the recipe's 100k steps = 1M env steps: about 1-1.5 h with 2 "
                "workers (estimated from the measured AntMaze rates)")
 _ANT_FULL = "5 algos x 10 seeds x 100k steps: about 5-7 h with 2 workers"
@@ -168,7 +172,7 @@ REPRODUCE: dict[str, ReproducePreset] = {p.name: p for p in (
     _robotic("fig6c", "Fig. 6(c): FetchPush, GSRL vs the baselines", "FetchPush",
              _FETCH_BUDGET, _FETCH_FULL, _FETCH_NOTE),
     _robotic("fig6d", "Fig. 6(d): FetchPush with obstacle, GSRL vs the baselines",
-             "FetchPush-Obstacle", _FETCH_BUDGET, _FETCH_FULL, _FETCH_NOTE),
+             "FetchPush-Obstacle", _FETCH_BUDGET, _FETCH_FULL, _FETCH_OBSTACLE_NOTE),
     ReproducePreset(
         name="fig6e", what="Fig. 6(e): maze sizes SMALL / MEDIUM / LARGE, GSRL vs HER",
         envs=("PointMaze-S", "PointMaze-M", "PointMaze-L"), algos=("gsrl", "gsrl[paper]", "her"),
