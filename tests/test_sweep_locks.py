@@ -140,17 +140,22 @@ def _running(pid: int) -> bool:
     return stat.rpartition(")")[2].split()[0] != "Z"
 
 
-def test_a_worker_whose_sweep_driver_dies_checkpoints_and_stops(tmp_path: Path) -> None:
-    """``kill -9`` of the ``gsrl compare`` process alone: its pool worker does not train on as
-    an orphan holding the run; it checkpoints, stops and frees the run for the re-run."""
+@pytest.mark.parametrize(("stop", "seeds"), [(signal.SIGKILL, 1), (signal.SIGTERM, 2)])
+def test_a_worker_whose_sweep_driver_dies_checkpoints_and_stops(
+        tmp_path: Path, stop: signal.Signals, seeds: int) -> None:
+    """``kill -9`` (or SIGTERM) of the ``gsrl compare`` process alone: its pool worker does not
+    train on as an orphan holding the run; it checkpoints, stops and frees the run for the
+    re-run. With a second run queued behind it (which the pool had already handed the worker)
+    the worker does not start that one: the re-run finds it untouched."""
     from gsrl.run_lock import holder_of
 
     out = tmp_path / "sweep"
     run = out / "runs" / "PointMaze-U__her__0"
-    first = _sweep_training(out, run)
+    queued = out / "runs" / "PointMaze-U__her__1"
+    first = _sweep_training(out, run, seeds=seeds)
     try:
         worker = json.loads((run / LOCK_FILE).read_text())["pid"]
-        os.kill(first.pid, signal.SIGKILL)          # the driver only, not its process group
+        os.kill(first.pid, stop)                    # the driver only, not its process group
         deadline = time.monotonic() + 120
         while holder_of(run) is not None or _running(worker):
             assert time.monotonic() < deadline, f"worker {worker} still runs"
@@ -164,32 +169,5 @@ def test_a_worker_whose_sweep_driver_dies_checkpoints_and_stops(tmp_path: Path) 
     log = (run / "train.log").read_text()
     assert "gsrl: run stopped: RunStopped: stopped by SIGTERM" in log
     assert "Exception in thread" not in log
-    assert any((run / "checkpoints").iterdir())
-
-
-def test_a_worker_whose_driver_stops_starts_no_queued_run(tmp_path: Path) -> None:
-    """SIGTERM to the ``gsrl compare`` process alone, with a second run queued behind the one
-    training: the worker checkpoints the first, does not start the second (which the pool had
-    already handed it) and exits; the re-run finds the second untouched."""
-    from gsrl.run_lock import holder_of
-
-    out = tmp_path / "sweep"
-    run = out / "runs" / "PointMaze-U__her__0"
-    queued = out / "runs" / "PointMaze-U__her__1"
-    first = _sweep_training(out, run, seeds=2)
-    try:
-        worker = json.loads((run / LOCK_FILE).read_text())["pid"]
-        os.kill(first.pid, signal.SIGTERM)          # the driver only, not its process group
-        deadline = time.monotonic() + 120
-        while holder_of(run) is not None or _running(worker):
-            assert time.monotonic() < deadline, f"worker {worker} still runs"
-            time.sleep(0.2)
-        first.communicate(timeout=30)
-    finally:
-        try:
-            os.killpg(first.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-    assert "gsrl: run stopped: RunStopped: stopped by SIGTERM" in (run / "train.log").read_text()
     assert any((run / "checkpoints").iterdir())
     assert not (queued / "train.log").exists() and not (queued / "progress.csv").exists()

@@ -111,6 +111,10 @@ _FETCH = {
     "checkpoint_every": 50_000,
 }
 
+# The paper's F.3 updates with the fetch recipe's backbone and budget (both Fetch families).
+_FETCH_PAPER = {**PAPER_UPDATES, **HER_BACKBONE,
+                "steps": 500_000, "eval_freq": 25_000, "checkpoint_every": 50_000}
+
 # FetchPush-Obstacle: the fetch recipe with 100-step episodes. The cube must go around the
 # wall: ScriptedPusher, which knows the way, first succeeds at steps 43-71 (7 of 10 seeded
 # episodes; 3 never) and is successful at step 50 in only 4 of 10, at step 100 in 6. The
@@ -129,15 +133,13 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
                "alone (docs/results/deep_route_pointmazes_5seeds/make_train)"),
     "fetch": RecipeFamily(
         "fetch", default=_FETCH,
-        paper={**PAPER_UPDATES, **HER_BACKBONE,
-               "steps": 500_000, "eval_freq": 25_000, "checkpoint_every": 50_000},
+        paper=_FETCH_PAPER,
         result="FetchPush: 0.5 eval success at 250k / 475k (HER) and 150k / 175k (GSRL's policy "
                "alone), 2/2 seeds, `gsrl train --env FetchPush` with nothing else; the paper "
                "recipe stays at chance for 500k (docs/results/fetchpush_default_command_2seeds)"),
     "fetch_obstacle": RecipeFamily(
         "fetch_obstacle", default=_FETCH_OBSTACLE,
-        paper={**PAPER_UPDATES, **HER_BACKBONE,
-               "steps": 500_000, "eval_freq": 25_000, "checkpoint_every": 50_000},
+        paper=_FETCH_PAPER,
         result="not yet measured to learn; the fetch recipe's 50-step episodes left HER and "
                "GSRL at 0.0 for 250k steps (1 seed each, docs/results/fetchpush_obstacle)"),
     "ant": RecipeFamily(

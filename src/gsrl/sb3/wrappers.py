@@ -146,7 +146,6 @@ class BehaviourGoalWrapper(gym.Wrapper):
             self._reached_at = self._steps
         if terminated or truncated:
             info["behaviour_goal"] = self.behaviour_goal
-            info["target_goal"] = self.target_goal
             info["pursued_target"] = self._same_goal
             # first step (1-based) at which the behaviour goal was reached; -1: never
             info["behaviour_goal_reached_at"] = -1 if self._reached_at is None \
