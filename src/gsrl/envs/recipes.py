@@ -140,8 +140,9 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
     "fetch_obstacle": RecipeFamily(
         "fetch_obstacle", default=_FETCH_OBSTACLE,
         paper=_FETCH_PAPER,
-        result="not yet measured to learn; the fetch recipe's 50-step episodes left HER and "
-               "GSRL at 0.0 for 250k steps (1 seed each, docs/results/fetchpush_obstacle)"),
+        result="not measured to learn: HER and GSRL at 0.0 at every evaluation to 500k "
+               "(seed 0 each); GSRL moves the cube in 24% of its episodes, HER in 1.5% "
+               "(docs/results/fetchpush_obstacle)"),
     "ant": RecipeFamily(
         "ant", default=BASE, paper=BASE,
         result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps "

@@ -98,9 +98,9 @@ _FETCH_NOTE = ("the recipe learns FetchPush: HER reached 0.5 at 250k / 475k, GSR
                "--set recipe=paper: the paper's settings, under which HER stays at chance for "
                "500k")
 _FETCH_OBSTACLE_NOTE = ("its own recipe (FetchPush's with 100-step episodes: the way around the "
-                        "wall takes 43-71 steps) is not yet measured to learn; with FetchPush's "
-                        "50-step episodes HER and GSRL stayed at 0.0 for 250k steps "
-                        "(docs/results/fetchpush_obstacle)")
+                        "wall takes 43-71 steps) is not measured to learn: HER and GSRL stayed "
+                        "at 0.0 for its 500k steps (seed 0 each; GSRL pushed the cube past the "
+                        "wall's end in 377 episodes, HER in 12; docs/results/fetchpush_obstacle)")
 _ANT_BUDGET = ("5 algos x 2 seeds x the recipe's 100k steps = 1M env steps: about 1-1.5 h with 2 "
                "workers (estimated from the measured AntMaze rates)")
 _ANT_FULL = "5 algos x 10 seeds x 100k steps: about 5-7 h with 2 workers"
