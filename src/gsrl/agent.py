@@ -50,6 +50,7 @@ from gsrl.sb3.buffers import RelatedHerReplayBuffer
 from gsrl.sb3.guards import FiniteCheckWrapper
 from gsrl.sb3.her_buffer import GoalHerReplayBuffer
 from gsrl.sb3.her_update import sparse_reward_levels
+from gsrl.sb3.map_bound import MapValueBound
 from gsrl.sb3.normalize import GoalVecNormalize
 from gsrl.sb3.wrappers import BehaviourGoalWrapper, EpisodeEndHook
 from gsrl.selector import GroupSelector
@@ -239,7 +240,7 @@ def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
            goal_high: Sequence[float] | None, max_step: float | None, exact_cells: bool,
            bins: Sequence[int]) -> Agent:
     """The agent of a resolved ``config`` on the env ``base`` (see :func:`make_agent`)."""
-    want_graph = config.algo == "gsrl" or config.graph_stats
+    want_graph = config.algo == "gsrl" or config.graph_stats or config.value_bound == "map"
     # GSRL's mechanisms beyond the paper; the certainty part shapes any run's graph
     parts = build_parts(config)
     feed = make_feed(config, base, goal_low, goal_high, max_step, exact_cells, bins,
@@ -309,6 +310,13 @@ def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
     if config.normalize:   # HER's input normaliser; the graph and proposers stay raw (inside)
         vec_env = GoalVecNormalize(vec_env, clip=config.normalize_clip)
     levels = sparse_reward_levels(base)
+    if config.value_bound == "map":   # the map's bound on the critic's targets, any method
+        assert feed is not None
+        if not issubclass(buffer_class, GoalHerReplayBuffer):
+            raise ConfigError(f"value_bound=map needs a GoalHerReplayBuffer, not "
+                              f"{buffer_class.__name__}")
+        buffer_kwargs["value_bound"] = MapValueBound(feed, config.gamma,
+                                                     config.value_bound_slack, levels)
     try:
         model = make_model(config, vec_env, buffer_class, buffer_kwargs,
                            reward_levels=levels)

@@ -29,10 +29,9 @@ from typing import Any, Literal
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from gsrl.sb3.her_buffer import GoalHerReplayBuffer
+from gsrl.sb3.her_buffer import BoundedDictReplayBufferSamples, GoalHerReplayBuffer
 
 __all__ = ["CHERReplayBuffer", "curriculum_select", "goal_similarity", "proximity_similarity"]
 
@@ -179,7 +178,7 @@ class CHERReplayBuffer(GoalHerReplayBuffer):
         return self.lambda_start * (1.0 + self.lambda_growth) ** self.batches_sampled
 
     def sample(self, batch_size: int, env: VecNormalize | None = None  # type: ignore[override]
-               ) -> DictReplayBufferSamples:
+               ) -> BoundedDictReplayBufferSamples:
         """``batch_size`` transitions picked by CHER's curriculum from relabelled candidates."""
         n_candidates = max(batch_size, round(self.candidate_factor * batch_size))
         sampled = np.random.choice(self.valid_indices(), size=n_candidates,  # noqa: NPY002
@@ -206,8 +205,14 @@ class CHERReplayBuffer(GoalHerReplayBuffer):
                                    self.subset_size, self.rng)
         self.batches_sampled += 1
         # the critic trains on the picked candidates: their raw goals, in the order of goals
-        self.record_batch_goals(self._batch_goals(real_batch, real_env)[picked])
+        batch_goals = self._batch_goals(real_batch, real_env)
+        self.record_batch_goals(batch_goals[picked])
         index = th.as_tensor(picked, device=real.actions.device)
+        upper = None
+        if self.value_bound is not None:   # the map's bound on V(s', g), as in samples_at
+            reached = self.next_observations["achieved_goal"][order_batch, order_env]
+            upper = self.to_torch(
+                self.value_bound.bounds(reached[picked], batch_goals[picked]).reshape(-1, 1))
 
         def pick(a: th.Tensor, b: th.Tensor) -> th.Tensor:
             return th.cat((a, b))[index]
@@ -220,10 +225,11 @@ class CHERReplayBuffer(GoalHerReplayBuffer):
             assert isinstance(normed, dict)
             return {k: self.to_torch(v) for k, v in normed.items()}
 
-        return DictReplayBufferSamples(
+        return BoundedDictReplayBufferSamples(
             observations=picked_obs(real.observations, virtual.observations),
             actions=pick(real.actions, virtual.actions),
             next_observations=picked_obs(real.next_observations, virtual.next_observations),
             dones=pick(real.dones, virtual.dones),
             rewards=pick(real.rewards, virtual.rewards),
+            next_value_upper=upper,
         )

@@ -182,6 +182,9 @@ def make_model(config: TrainConfig, env: VecEnv,
     if config.target_update != "step" and backbone not in ("ddpg", "td3"):
         raise ConfigError(f"target_update={config.target_update} needs backbone ddpg or td3 "
                           f"(got {backbone}: SB3's own update)")
+    if config.value_bound != "none" and backbone not in ("ddpg", "td3"):
+        raise ConfigError(f"value_bound={config.value_bound} needs backbone ddpg or td3 "
+                          f"(got {backbone}: SB3's own update)")
     buffer_kwargs = {"n_sampled_goal": config.n_sampled_goal,
                      "goal_selection_strategy": config.goal_selection_strategy}
     if config.target_relabel > 0:

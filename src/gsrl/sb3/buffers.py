@@ -18,12 +18,11 @@ from typing import Any
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from gsrl.core.episode_index import EpisodeIndex
 from gsrl.proposers.graph_feed import GraphFeed
-from gsrl.sb3.her_buffer import GoalHerReplayBuffer
+from gsrl.sb3.her_buffer import BoundedDictReplayBufferSamples, GoalHerReplayBuffer
 
 
 class RelatedHerReplayBuffer(GoalHerReplayBuffer):
@@ -113,7 +112,7 @@ class RelatedHerReplayBuffer(GoalHerReplayBuffer):
         return self._pool
 
     def sample(self, batch_size: int, env: VecNormalize | None = None  # type: ignore[override]
-               ) -> DictReplayBufferSamples:
+               ) -> BoundedDictReplayBufferSamples:
         """A batch of which ``related_fraction`` comes from related episodes (Eq. 7), then HER.
 
         The real/virtual split and relabelling are SB3's own (``_get_real_samples``,

@@ -18,6 +18,11 @@ transition's *own target*, ``info["target_goal"]`` (the env's desired goal of th
 policy sees and the buffer stores), and replaces that share of HER's relabelling goals by it,
 transition by transition; SB3 recomputes their rewards as for any relabelled goal.
 
+With a :class:`~gsrl.sb3.map_bound.MapValueBound` (the config key ``value_bound=map``) every
+batch also carries ``next_value_upper``, the map's upper bound on ``V(s', g)`` of each
+transition (from its raw next achieved goal and raw desired goal), which
+:class:`~gsrl.sb3.her_update.HERUpdateMixin` clips the TD targets with; it draws nothing.
+
 The buffer also keeps the desired goals of every batch of the last update phase, as the critic
 is trained on them (after HER's relabelling, in raw goal coordinates:
 :meth:`GoalHerReplayBuffer.phase_goals`), for the ``replay/`` figures
@@ -26,15 +31,30 @@ is trained on them (after HER's relabelling, in raw goal coordinates:
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import torch as th
 from stable_baselines3 import HerReplayBuffer
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+from stable_baselines3.common.type_aliases import TensorDict
 from stable_baselines3.common.vec_env import VecNormalize
 
-__all__ = ["GoalHerReplayBuffer", "stored_goals"]
+if TYPE_CHECKING:
+    from gsrl.sb3.map_bound import MapValueBound
+
+__all__ = ["BoundedDictReplayBufferSamples", "GoalHerReplayBuffer", "stored_goals"]
+
+
+class BoundedDictReplayBufferSamples(NamedTuple):
+    """SB3's ``DictReplayBufferSamples`` with the map's bound on each ``V(s', g)``."""
+
+    observations: TensorDict
+    actions: th.Tensor
+    next_observations: TensorDict
+    dones: th.Tensor
+    rewards: th.Tensor
+    discounts: th.Tensor | None = None
+    next_value_upper: th.Tensor | None = None
 
 
 def stored_goals(obs: dict[str, np.ndarray], next_obs: dict[str, np.ndarray],
@@ -61,8 +81,10 @@ class GoalHerReplayBuffer(HerReplayBuffer):
     ``add()`` calls, and the desired goals of the last update phase's batches kept
     (:meth:`phase_goals`); the base of GSRL's and CHER's buffers."""
 
-    def __init__(self, *args: Any, target_relabel: float = 0.0, **kwargs: Any):
+    def __init__(self, *args: Any, target_relabel: float = 0.0,
+                 value_bound: MapValueBound | None = None, **kwargs: Any):
         super().__init__(*args, **kwargs)
+        self.value_bound = value_bound
         if not 0.0 <= target_relabel <= 1.0:
             raise ValueError(f"target_relabel={target_relabel}: a share in [0, 1]")
         self.target_relabel = float(target_relabel)
@@ -150,7 +172,7 @@ class GoalHerReplayBuffer(HerReplayBuffer):
         return self._valid_cache
 
     def sample(self, batch_size: int, env: VecNormalize | None = None  # type: ignore[override]
-               ) -> DictReplayBufferSamples:
+               ) -> BoundedDictReplayBufferSamples:
         """SB3's ``sample``: uniform over valid transitions, the first ``her_ratio`` of the batch
         relabelled (virtual), the rest real."""
         sampled = np.random.choice(self.valid_indices(), size=batch_size,  # noqa: NPY002
@@ -159,7 +181,7 @@ class GoalHerReplayBuffer(HerReplayBuffer):
         return self.samples_at(batch_indices, env_indices, env)
 
     def samples_at(self, batch_indices: np.ndarray, env_indices: np.ndarray,
-                   env: VecNormalize | None = None) -> DictReplayBufferSamples:
+                   env: VecNormalize | None = None) -> BoundedDictReplayBufferSamples:
         """The batch of these transitions: the first ``int(her_ratio * n)`` relabelled by HER
         (``_get_virtual_samples``), the rest as stored (``_get_real_samples``), real first;
         its raw desired goals join the update phase's (:meth:`record_batch_goals`)."""
@@ -168,8 +190,15 @@ class GoalHerReplayBuffer(HerReplayBuffer):
         virtual_env, real_env = np.split(env_indices, [nb_virtual])
         real = self._get_real_samples(real_batch, real_env, env)
         virtual = self._get_virtual_samples(virtual_batch, virtual_env, env)
-        self.record_batch_goals(self._batch_goals(real_batch, real_env))
-        return DictReplayBufferSamples(
+        goals = self._batch_goals(real_batch, real_env)
+        self.record_batch_goals(goals)
+        upper = None
+        if self.value_bound is not None:
+            next_ag = self.next_observations["achieved_goal"]
+            reached = np.concatenate((next_ag[real_batch, real_env],
+                                      next_ag[virtual_batch, virtual_env]))
+            upper = self.to_torch(self.value_bound.bounds(reached, goals).reshape(-1, 1))
+        return BoundedDictReplayBufferSamples(
             observations={k: th.cat((real.observations[k], virtual.observations[k]))
                           for k in virtual.observations},
             actions=th.cat((real.actions, virtual.actions)),
@@ -178,4 +207,5 @@ class GoalHerReplayBuffer(HerReplayBuffer):
                                for k in virtual.next_observations},
             dones=th.cat((real.dones, virtual.dones)),
             rewards=th.cat((real.rewards, virtual.rewards)),
+            next_value_upper=upper,
         )

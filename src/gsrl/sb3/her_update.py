@@ -10,6 +10,12 @@ noise and no policy delay) with the same algorithm plus the two parts of OpenAI'
 - **action L2 penalty**: ``L_pi = -mean Q(s, pi(s)) + action_l2 * mean(pi(s)^2)`` on the
   scaled actions in [-1, 1] (HER's ``action_l2 = 1``).
 
+and, with ``value_bound=map`` (beyond the paper and HER), the map's bound: a batch that carries
+``next_value_upper`` (:class:`~gsrl.sb3.map_bound.MapValueBound`, the bound on ``V(s', g)``
+from the hops the transition graph knows) has each target clipped to
+``r + gamma (1 - d) * next_value_upper`` (:func:`map_bounded_target`); ``train/value_bound_cut``
+logs the share of targets the bound lowered.
+
 and, as an option, the HER code's schedule of the target networks: ``target_update="phase"``
 moves them once, after the phase's last gradient step (its ``update_target_net()`` after
 ``n_batches`` calls of ``train()``), instead of after every gradient step (SB3, the default).
@@ -59,6 +65,17 @@ def td_target(rewards: th.Tensor, dones: th.Tensor, discounts: th.Tensor | float
     """``y = r + gamma (1 - d) Q'``, clipped to ``bounds`` (HER's ``clip_return``) if given."""
     target = rewards + (1 - dones) * discounts * next_q
     return target if bounds is None else target.clamp(bounds[0], bounds[1])
+
+
+def map_bounded_target(target: th.Tensor, rewards: th.Tensor, dones: th.Tensor,
+                       discounts: th.Tensor | float, next_upper: th.Tensor | None
+                       ) -> tuple[th.Tensor, th.Tensor | None]:
+    """The TD target clipped to ``r + gamma (1 - d) * next_upper`` (the map's bound on
+    ``V(s', g)``), and which targets the bound lowered; ``(target, None)`` without a bound."""
+    if next_upper is None:
+        return target, None
+    bound = rewards + (1 - dones) * discounts * next_upper
+    return th.minimum(target, bound), target > bound
 
 
 def actor_objective(q: th.Tensor, actions: th.Tensor, action_l2: float) -> th.Tensor:
@@ -126,9 +143,11 @@ class HERUpdateMixin:
         policy: Any = self.policy  # type: ignore[attr-defined]
         if not _flatten_once(policy):   # e.g. a learned features extractor: SB3's loop
             if self.target_bounds is not None or self.action_l2 > 0 \
-                    or self.target_update != "step":
-                raise ValueError("target clipping, action_l2 and target_update=phase need "
-                                 "parameter-free features extractors (SB3's CombinedExtractor)")
+                    or self.target_update != "step" \
+                    or getattr(self.replay_buffer, "value_bound", None) is not None:  # type: ignore[attr-defined]
+                raise ValueError("target clipping, action_l2, target_update=phase and "
+                                 "value_bound=map need parameter-free features extractors "
+                                 "(SB3's CombinedExtractor)")
             super().train(gradient_steps, batch_size)  # type: ignore[misc]
             return
         actor, critic = policy.actor, policy.critic
@@ -162,6 +181,7 @@ class HERUpdateMixin:
 
         critic_losses: list[th.Tensor] = []
         actor_losses: list[th.Tensor] = []
+        bound_cuts: list[th.Tensor] = []
         for _ in range(gradient_steps):
             self._n_updates += 1  # type: ignore[attr-defined]
             data = self.replay_buffer.sample(  # type: ignore[attr-defined]
@@ -185,6 +205,10 @@ class HERUpdateMixin:
                     next_q = th.minimum(next_q, q_net(x_next))
                 target = td_target(data.rewards, data.dones, discounts, next_q,
                                    self.target_bounds)
+                target, cut = map_bounded_target(target, data.rewards, data.dones, discounts,
+                                                 getattr(data, "next_value_upper", None))
+                if cut is not None:
+                    bound_cuts.append(cut.float().mean())
             x = th.cat([obs, data.actions], dim=1)
             critic_loss = sum(F.mse_loss(q_net(x), target) for q_net in critic.q_networks)
             assert isinstance(critic_loss, th.Tensor)
@@ -214,4 +238,7 @@ class HERUpdateMixin:
         if critic_losses:
             self.logger.record("train/critic_loss",  # type: ignore[attr-defined]
                                float(th.stack(critic_losses).mean()))
+        if bound_cuts:
+            self.logger.record("train/value_bound_cut",  # type: ignore[attr-defined]
+                               float(th.stack(bound_cuts).mean()))
 
