@@ -252,7 +252,7 @@ class TrainConfig:
     value_bound: Literal["none", "map"] = key("none", help=
         "beyond the paper: map = clip DDPG/TD3's TD targets to the value the transition graph "
         "allows, r + gamma * V_max(s', g) with V_max from the graph hops between the cells of "
-        "s' and g (no bound off the map); none = off")
+        "s' and g (no bound where the map has no route); none = off")
     value_bound_slack: int = key(1, ge=0, help=
         "hops of leeway of value_bound=map (for where in its cell a state lies and the success "
         "radius): a goal h hops away is bounded as if max(0, h - slack) steps away")

@@ -71,10 +71,12 @@ def map_bounded_target(target: th.Tensor, rewards: th.Tensor, dones: th.Tensor,
                        discounts: th.Tensor | float, next_upper: th.Tensor | None
                        ) -> tuple[th.Tensor, th.Tensor | None]:
     """The TD target clipped to ``r + gamma (1 - d) * next_upper`` (the map's bound on
-    ``V(s', g)``), and which targets the bound lowered; ``(target, None)`` without a bound."""
+    ``V(s', g)``; ``+inf``: no bound), and which targets the bound lowered; ``(target, None)``
+    without a bound."""
     if next_upper is None:
         return target, None
-    bound = rewards + (1 - dones) * discounts * next_upper
+    bound = th.where(th.isinf(next_upper), next_upper,
+                     rewards + (1 - dones) * discounts * next_upper)
     return th.minimum(target, bound), target > bound
 
 
