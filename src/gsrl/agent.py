@@ -309,6 +309,11 @@ def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
         raise ConfigError(str(exc)) from None
     if config.normalize:   # HER's input normaliser; the graph and proposers stay raw (inside)
         vec_env = GoalVecNormalize(vec_env, clip=config.normalize_clip)
+    if config.reward_radius > 0:   # the training reward's own radius (success keeps its own)
+        if not hasattr(base.unwrapped, "reward_threshold"):
+            raise ConfigError(f"reward_radius={config.reward_radius}: the env "
+                              f"{type(base.unwrapped).__name__} has no reward_threshold")
+        base.unwrapped.reward_threshold = float(config.reward_radius)  # type: ignore[attr-defined]
     levels = sparse_reward_levels(base)
     if config.value_bound == "map":   # the map's bound on the critic's targets, any method
         assert feed is not None

@@ -249,6 +249,11 @@ class TrainConfig:
         "beyond the paper: share of HER's relabelling goals replaced by the transition's own "
         "target (the env's goal of its episode, which behaviour goals hide from the replay), its "
         "reward recomputed; 0 = SB3's HER")
+    reward_radius: float = key(0.0, ge=0.0, help=
+        "radius of the sparse training reward, HER's relabelled rewards included, when it "
+        "should differ from the success radius (which evaluation and success keep): MAP and "
+        "PIG train AntMaze with 0.1 and judge success within 2.5; 0 = the env's own (needs an "
+        "env with a reward_threshold attribute: the built-in mazes and AntMaze)")
     value_bound: Literal["none", "map"] = key("none", help=
         "beyond the paper: map = clip DDPG/TD3's TD targets to the value the transition graph "
         "allows, r + gamma * V_max(s', g) with V_max from the graph hops between the cells of "

@@ -59,14 +59,22 @@ def check_maze_arguments(env_name: str, goal_mode: str, goal_modes: tuple[str, .
 
 
 class GoalRewardMixin:
-    """``compute_reward`` for GoalEnv-style envs; the class sets ``distance_threshold``."""
+    """``compute_reward`` for GoalEnv-style envs; the class sets ``distance_threshold``.
+
+    ``reward_threshold`` (``None``: ``distance_threshold``) is the radius of the reward alone,
+    success keeping ``distance_threshold``: the config key ``reward_radius`` sets it on the
+    training env, as the anchors train AntMaze with a reward radius of 0.1 and judge success
+    within 2.5.
+    """
 
     distance_threshold: float
+    reward_threshold: float | None = None
 
     def compute_reward(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
     ) -> float | np.ndarray:
-        """Sparse reward, vectorised: ``0.0`` if ``||ag - g|| < distance_threshold`` else ``-1.0``.
+        """Sparse reward, vectorised: ``0.0`` if ``||ag - g|| < distance_threshold`` (or
+        ``reward_threshold`` when set) else ``-1.0``.
 
         ``reward == env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info)`` holds
         exactly for every step.
@@ -77,7 +85,9 @@ class GoalRewardMixin:
         :return: a ``float`` for a single goal pair, an array of shape ``(n,)`` for a batch.
         """
         del info
-        return sparse_goal_reward(achieved_goal, desired_goal, self.distance_threshold)
+        radius = self.distance_threshold if self.reward_threshold is None \
+            else self.reward_threshold
+        return sparse_goal_reward(achieved_goal, desired_goal, radius)
 
     def compute_success(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray
