@@ -35,6 +35,6 @@ def test_stored_and_relabelled_rewards_use_the_reward_radius() -> None:
 def test_an_env_without_a_reward_threshold_is_refused() -> None:
     pytest.importorskip("mujoco")
     pytest.importorskip("gymnasium_robotics")
-    with pytest.raises(ConfigError, match="reward_radius=0.1: the env .* has no "
-                                          "reward_threshold"):
+    with pytest.raises(ConfigError, match=r"reward_radius=0.1: the env .* has no "
+                                           r"reward_threshold"):
         make_agent("FetchPush", TrainConfig(algo="her", reward_radius=0.1))
