@@ -6,8 +6,11 @@ From each run's ``progress.csv``: the env steps reached, every evaluation (plann
 policy alone for GSRL) and the graph's nodes. From its last checkpoint's replay (a single-env
 run stores its episodes in order): per quarter of the stored episodes, the mean over episodes
 of the torso's largest distance from the episode's start, and the share of episodes that
-reached the U's connecting corridor (``x > 6``) and its far arm (``x > 6, y > 4`` then back to
-``x < 2, y > 6``, the goal's arm).
+reached the U's connecting corridor (``x > 6``) and then the goal's arm (``x < 2, y > 6``);
+and, for 100,000 (transition, goal) pairs drawn as HER's ``future`` strategy draws them (a later
+achieved goal of the same episode), the share of relabelled goals already within the success
+radius (2.5) and within the run's reward radius of the transition's next achieved goal: the
+share of HER's relabelled rewards that say "reached".
 """
 
 from __future__ import annotations
@@ -35,9 +38,11 @@ def _walks(run: Path) -> str:
     checkpoints = sorted((run / "checkpoints").glob("step_*"))
     if not checkpoints:
         return "no checkpoint"
-    length = yaml.safe_load((run / "config.yaml").read_text())["train_episode_steps"]
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    length = config["train_episode_steps"]
+    radius = float(config.get("reward_radius") or 0.0) or 2.5
     with np.load(checkpoints[-1] / "arrays.npz") as arrays:
-        key = next(k for k in arrays.files if k.endswith("observations.achieved_goal"))
+        key = next(k for k in arrays.files if k.endswith("next_observations.achieved_goal"))
         ag = arrays[key].reshape(-1, 2)
     ag = ag[np.any(ag != 0, axis=1)]
     ep = ag[: len(ag) // length * length].reshape(-1, length, 2)
@@ -45,8 +50,15 @@ def _walks(run: Path) -> str:
     corridor = (ep[:, :, 0] > 6).any(axis=1)
     far_arm = ((ep[:, :, 0] < 2) & (ep[:, :, 1] > 6)).any(axis=1) & corridor
     quarters = " / ".join(f"{q.mean():.1f}" for q in np.array_split(far, 4))
+    rng = np.random.default_rng(0)
+    e = rng.integers(0, len(ep), 100_000)
+    t = rng.integers(0, length, 100_000)
+    later = t + (rng.random(100_000) * (length - t)).astype(np.int64)   # t .. length - 1
+    gap = np.linalg.norm(ep[e, t] - ep[e, later], axis=1)
     return (f"{checkpoints[-1].name}: {len(ep)} episodes; largest distance from the start "
-            f"{quarters}; corridor {corridor.mean():.3f}, goal arm {far_arm.mean():.3f}")
+            f"{quarters}; corridor {corridor.mean():.3f}, goal arm {far_arm.mean():.3f}; "
+            f"relabelled goals reached within 2.5: {np.mean(gap < 2.5):.3f}, within the reward "
+            f"radius {radius:g}: {np.mean(gap < radius):.3f}")
 
 
 def main(runs: list[str]) -> None:

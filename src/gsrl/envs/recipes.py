@@ -145,8 +145,9 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
                "(docs/results/fetchpush_obstacle)"),
     "ant": RecipeFamily(
         "ant", default=BASE, paper=BASE,
-        result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps "
-               "(docs/results/antmaze_ufar_partial)"),
+        result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps, and "
+               "with the anchors' update schedule after 126k, where 96-98% of HER's relabelled "
+               "rewards say reached (docs/results/antmaze_anchor_schedule)"),
     "generic": RecipeFamily(
         "generic", default=BASE, paper=BASE,
         result="not measured (the paper's updates with the HER benchmark's backbone)"),
