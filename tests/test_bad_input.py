@@ -32,6 +32,7 @@ from hypothesis import strategies as st
 from cli_helpers import gsrl_here
 from gsrl.config import ConfigError, TrainConfig, build_config, config_help
 from gsrl.envs.presets import PRESETS
+from gsrl.envs.recipes import EPISODE_KEYS
 
 # ----------------------------------------------------------------------------- the spec
 
@@ -380,6 +381,8 @@ def test_in_range_values_are_accepted(data: st.DataObject) -> None:
     got = config
     for part in key.split("."):
         got = getattr(got, part)
+    if key in EPISODE_KEYS and value == 0:   # 0: the env preset's episode length, resolved
+        value = getattr(PRESETS[config.env], key)
     assert got == pytest.approx(value)
 
 
