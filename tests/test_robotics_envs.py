@@ -495,3 +495,38 @@ def test_resumed_robotic_run_matches_the_uninterrupted_one(env_id: str, tmp_path
     a, b = np.load(full / "evaluations.npz"), np.load(crashed / "evaluations.npz")
     for key in a.files:
         np.testing.assert_allclose(a[key], b[key])
+
+
+def _upside_down_share(motor_gear: float, episodes: int = 6) -> float:
+    """Share of 200-step episodes of uniformly random actions that end with the ant upside
+    down (its torso's up axis pointing down: ``1 - 2 (qx^2 + qy^2) < 0``)."""
+    from gsrl.envs.presets import make_env
+
+    env = make_env("AntMaze-U-Far", motor_gear=motor_gear)
+    rng = np.random.default_rng(0)
+    flipped = 0
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=episode)
+        for _ in range(200):
+            obs, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        o = obs["observation"]   # [z, qw, qx, qy, qz, ...]
+        flipped += int(1 - 2 * (o[2] ** 2 + o[3] ** 2) < 0)
+    env.close()
+    return flipped / episodes
+
+
+def test_the_ants_motors_are_maps_and_random_actions_do_not_flip_it() -> None:
+    """With Gymnasium's gear (150) random actions turn the ant upside down in most episodes
+    (90% of 20 measured), from which it cannot walk; with MAP's torques (the default, 30)
+    in none."""
+    from gsrl.envs.presets import make_env
+    from gsrl.envs.robotics.ant_maze import MOTOR_GEAR
+
+    env = make_env("AntMaze-U-Far")
+    assert MOTOR_GEAR == 30.0
+    assert np.all(env.unwrapped.ant_env.model.actuator_gear[:, 0] == MOTOR_GEAR)
+    env.close()
+    assert _upside_down_share(MOTOR_GEAR) == 0.0
+    assert _upside_down_share(150.0) >= 0.5
+    with pytest.raises(ValueError, match="motor_gear must be > 0"):
+        make_env("AntMaze-U-Far", motor_gear=0.0)

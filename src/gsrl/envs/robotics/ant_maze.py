@@ -29,6 +29,7 @@ from gsrl.envs._common import GoalRewardMixin
 __all__ = [
     "FAR_GOAL",
     "INTERIOR",
+    "MOTOR_GEAR",
     "OBSTACLE",
     "OFFSET",
     "START",
@@ -47,6 +48,12 @@ START = (0.0, 0.0)
 
 FAR_GOAL = (0.0, 8.0)
 """The evaluation goal at the far end of the U (MAP's ``AntMazeTest-v1``), paper frame."""
+
+MOTOR_GEAR = 30.0
+"""Gear of the ant's 8 motors: MAP's ant (the paper's) applies torques of +-30; Gymnasium's ant
+has gear 150, with which uniformly random actions turn the ant upside down in 90% of 200-step
+episodes (0% with 30; measured, ``docs/implementation_details.md``), and an upside-down ant in
+a maze that never ends its episodes cannot walk again."""
 
 OBSTACLE = (7.5, 3.5, 8.5, 4.5)
 """The 1 x 1 block of ``AntMaze-U-Obstacle`` (App. F.1), ``(x0, y0, x1, y1)`` in the paper
@@ -104,11 +111,12 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
     corridor ``y in [6, 10]``; the wall between is ``x in [-2, 6], y in [2, 6]``. With
     ``obstacle=True`` a static 1 x 1 block (:data:`OBSTACLE`) stands in the connecting corridor,
     added as a geom to a generated copy of Gymnasium's ant XML (the maze's cells are 4 x 4, so it
-    cannot be a maze cell). Physics, ant and actions are the library's.
+    cannot be a maze cell). Physics and ant are the library's, but for the motors' gear:
+    :data:`MOTOR_GEAR` (MAP's ant: torques of +-30), not Gymnasium's 150.
 
     ## Action Space
 
-    ``Box(-1, 1, (8,), float32)``: torques of the 8 hinge joints (gear 150), as Gymnasium's ant.
+    ``Box(-1, 1, (8,), float32)``: torques of the 8 hinge joints, times ``motor_gear``.
 
     ## Observation Space
 
@@ -150,6 +158,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
     :param distance_threshold: success radius (2.5).
     :param start_noise: half-width of the uniform noise around :data:`START` (fixed starts).
     :param start_clearance: distance kept between uniform starts and walls / obstacle.
+    :param motor_gear: the gear of the 8 motors (torque = action x gear); :data:`MOTOR_GEAR`
+        (MAP's), Gymnasium's ant has 150.
     :param render_mode: ``None``, ``"rgb_array"``, ``"depth_array"`` or ``"human"``.
     :param ant_kwargs: passed to Gymnasium's ``AntEnv`` (e.g. ``width``, ``height``).
     """
@@ -160,7 +170,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
     def __init__(self, goal_mode: str = "uniform", start_mode: str = "uniform",
                  obstacle: bool = False, distance_threshold: float = 2.5,
                  start_noise: float = 0.5, start_clearance: float = 1.0,
-                 render_mode: str | None = None, **ant_kwargs: Any) -> None:
+                 motor_gear: float = 30.0, render_mode: str | None = None,
+                 **ant_kwargs: Any) -> None:
         if goal_mode not in self.GOAL_MODES:
             raise ValueError(f"goal_mode must be one of {self.GOAL_MODES}, got {goal_mode!r}")
         if start_mode not in self.START_MODES:
@@ -170,6 +181,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
         if start_noise < 0 or start_clearance < 0:
             raise ValueError(f"start_noise and start_clearance must be >= 0, got {start_noise} "
                              f"and {start_clearance}")
+        if not motor_gear > 0:
+            raise ValueError(f"motor_gear must be > 0, got {motor_gear}")
         self.goal_mode = goal_mode
         self.start_mode = start_mode
         self.obstacle = bool(obstacle)
@@ -187,10 +200,12 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
         # loaded, so remove it instead of leaving one file per env behind.
         with contextlib.suppress(OSError):
             os.remove(self.tmp_xml_file_path)
+        self.motor_gear = float(motor_gear)
+        self.ant_env.model.actuator_gear[:, 0] = self.motor_gear
         EzPickle.__init__(self, goal_mode=goal_mode, start_mode=start_mode, obstacle=obstacle,
                           distance_threshold=distance_threshold, start_noise=start_noise,
-                          start_clearance=start_clearance, render_mode=render_mode,
-                          **ant_kwargs)
+                          start_clearance=start_clearance, motor_gear=motor_gear,
+                          render_mode=render_mode, **ant_kwargs)
 
     # ------------------------------------------------------------------ geometry
     def wall_rectangles(self) -> list[_Rect]:
