@@ -223,7 +223,8 @@ _ANT_COMMON: dict[str, Any] = {
     "goal_low": (-2.0, -2.0),
     "goal_high": (10.0, 10.0),
     "discrete_actions": False,
-    # random actions move the torso at most 0.18 per 0.05 s step (measured); a fast trained
+    # random actions move the torso at most 0.18 per 0.05 s step (measured with Gymnasium's
+    # motors, gear 150; MAP's gear 30, the default, moves it less); a fast trained
     # gait (~6 m/s) 0.3. With K = 10, 20 or 30 bins of 1.2, 0.6 or 0.4: |A| = 3^2 = 9.
     "max_step": 0.3,
     "max_degree": -1,
