@@ -6,7 +6,8 @@ From each run's ``progress.csv``: the env steps reached, every evaluation (plann
 policy alone for GSRL) and the graph's nodes. From its last checkpoint's replay (a single-env
 run stores its episodes in order): per quarter of the stored episodes, the mean over episodes
 of the torso's largest distance from the episode's start, and the share of episodes that
-reached the U's connecting corridor (``x > 6``) and then the goal's arm (``x < 2, y > 6``);
+ended with the ant upside down, reached the U's connecting corridor (``x > 6``) and then the
+goal's arm (``x < 2, y > 6``);
 and, for 100,000 (transition, goal) pairs drawn as HER's ``future`` strategy draws them (a later
 achieved goal of the same episode), the share of relabelled goals already within the success
 radius (2.5) and within the run's reward radius of the transition's next achieved goal: the
@@ -44,8 +45,15 @@ def _walks(run: Path) -> str:
     with np.load(checkpoints[-1] / "arrays.npz") as arrays:
         key = next(k for k in arrays.files if k.endswith("next_observations.achieved_goal"))
         ag = arrays[key].reshape(-1, 2)
-    ag = ag[np.any(ag != 0, axis=1)]
+        key = next(k for k in arrays.files if k.endswith("next_observations.observation"))
+        obs = arrays[key].reshape(-1, arrays[key].shape[-1])
+    stored = np.any(ag != 0, axis=1)
+    ag, obs = ag[stored], obs[stored]
     ep = ag[: len(ag) // length * length].reshape(-1, length, 2)
+    # the torso's quaternion is observation[1:5] (w, x, y, z): its up axis points down when
+    # 1 - 2 (qx^2 + qy^2) < 0
+    last = obs[: len(ep) * length].reshape(len(ep), length, -1)[:, -1]
+    upside_down = 1 - 2 * (last[:, 2] ** 2 + last[:, 3] ** 2) < 0
     far = np.linalg.norm(ep - ep[:, :1], axis=2).max(axis=1)
     corridor = (ep[:, :, 0] > 6).any(axis=1)
     far_arm = ((ep[:, :, 0] < 2) & (ep[:, :, 1] > 6)).any(axis=1) & corridor
@@ -56,7 +64,8 @@ def _walks(run: Path) -> str:
     later = t + (rng.random(100_000) * (length - t)).astype(np.int64)   # t .. length - 1
     gap = np.linalg.norm(ep[e, t] - ep[e, later], axis=1)
     return (f"{checkpoints[-1].name}: {len(ep)} episodes; largest distance from the start "
-            f"{quarters}; corridor {corridor.mean():.3f}, goal arm {far_arm.mean():.3f}; "
+            f"{quarters}; ends upside down: {upside_down.mean():.2f}; corridor "
+            f"{corridor.mean():.3f}, goal arm {far_arm.mean():.3f}; "
             f"relabelled goals reached within 2.5: {np.mean(gap < 2.5):.3f}, within the reward "
             f"radius {radius:g}: {np.mean(gap < radius):.3f}")
 
