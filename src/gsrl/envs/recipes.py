@@ -146,8 +146,9 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
     "ant": RecipeFamily(
         "ant", default=BASE, paper=BASE,
         result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps, and "
-               "with the anchors' update schedule after 126k, where 96-98% of HER's relabelled "
-               "rewards say reached (docs/results/antmaze_anchor_schedule)"),
+               "with the anchors' update schedule and reward radius after 126k-140k, the ant "
+               "upside down in most episodes under Gymnasium's motors, now MAP's "
+               "(docs/results/antmaze_anchor_schedule)"),
     "generic": RecipeFamily(
         "generic", default=BASE, paper=BASE,
         result="not measured (the paper's updates with the HER benchmark's backbone)"),
