@@ -237,3 +237,14 @@ def test_200k_transitions_bounded_and_fast(mode: str) -> None:
     if mode == "discrete":
         assert g.n_boundary == 0  # every cell has seen all 9 actions after 200k steps
     assert elapsed < 30.0  # very generous: ~1-3 us per transition on a quiet core
+
+
+def test_index_of_gives_missing_nodes_the_index_asked_for() -> None:
+    g = TransitionGraph("continuous", max_degree=2)
+    g.add_transition(7, 3)
+    g.add_transition(3, 9)
+    np.testing.assert_array_equal(g.index_of([9, 7, 3]), [2, 0, 1])   # insertion order
+    np.testing.assert_array_equal(g.index_of(np.array([3, 5, 9]), missing=-1), [1, -1, 2])
+    assert g.index_of(np.zeros(0, dtype=np.int64)).shape == (0,)
+    with pytest.raises(KeyError):
+        g.index_of([5])

@@ -271,15 +271,21 @@ class TransitionGraph:
         ).reshape(-1, 2)
         return flat[np.lexsort((flat[:, 1], flat[:, 0]))]
 
-    def index_of(self, nodes: Iterable[int] | np.ndarray) -> np.ndarray:
-        """Dense indices of ``nodes`` (rows of the per-node arrays).
+    def index_of(self, nodes: Iterable[int] | np.ndarray,
+                 missing: int | None = None) -> np.ndarray:
+        """Dense indices of ``nodes`` (rows of the per-node arrays, in :meth:`nodes` order).
 
-        :param nodes: cell ids, all in the graph.
+        :param nodes: cell ids.
+        :param missing: the index given to a node not in the graph; ``None``: raise.
         :returns: int64 array aligned with ``nodes``.
-        :raises KeyError: for a node not in the graph.
+        :raises KeyError: for a node not in the graph, when ``missing`` is ``None``.
         """
         index = self._index
-        return np.fromiter((index[c] for c in _as_int_list(nodes)), dtype=np.int64)
+        cells = _as_int_list(nodes)
+        if missing is None:
+            return np.fromiter((index[c] for c in cells), dtype=np.int64, count=len(cells))
+        return np.fromiter((index.get(c, missing) for c in cells), dtype=np.int64,
+                           count=len(cells))
 
     def certainty(self, u: int) -> int:
         """``cert(u)`` (Def. 1): distinct actions taken (discrete) or out-degree (continuous);

@@ -40,8 +40,7 @@ class MapValueBound:
         self.slack = int(slack)
         self.reward_levels = (float(reward_levels[0]), float(reward_levels[1]))
         self._size: tuple[int, int] | None = None
-        self._hops = np.zeros((0, 0), dtype=np.int64)
-        self._row: dict[int, int] = {}
+        self._hops = np.zeros((0, 0), dtype=np.int64)   # rows and columns: the graph's indices
 
     def hops(self, from_goals: np.ndarray, to_goals: np.ndarray) -> np.ndarray:
         """Graph hops from each ``from_goals`` row's cell to the ``to_goals`` row's, ``-1`` where
@@ -51,9 +50,9 @@ class MapValueBound:
         :param to_goals: raw goals, ``(n, goal_dim)``
         """
         self._refresh()
-        phi = self.feed.discretiser
-        src = self._rows(np.asarray(phi(np.asarray(from_goals))).reshape(-1))
-        dst = self._rows(np.asarray(phi(np.asarray(to_goals))).reshape(-1))
+        phi, graph = self.feed.discretiser, self.feed.graph
+        src = graph.index_of(np.asarray(phi(np.asarray(from_goals))), missing=-1)
+        dst = graph.index_of(np.asarray(phi(np.asarray(to_goals))), missing=-1)
         out = np.full(len(src), -1, dtype=np.int64)
         known = (src >= 0) & (dst >= 0)
         out[known] = self._hops[src[known], dst[known]]
@@ -68,25 +67,14 @@ class MapValueBound:
         return value_upper_bound(self.hops(next_achieved, desired), self.gamma, self.slack,
                                  self.reward_levels).astype(np.float32)
 
-    def _rows(self, cells: np.ndarray) -> np.ndarray:
-        row = self._row
-        return np.fromiter((row.get(int(c), -1) for c in cells), dtype=np.int64,
-                           count=len(cells))
-
     def _refresh(self) -> None:
         graph = self.feed.graph
         size = (graph.n_nodes, graph.n_edges)
         if size == self._size:
             return
-        nodes = graph.nodes()
-        self._row = {int(c): i for i, c in enumerate(nodes)}
+        n = graph.n_nodes
         edges = graph.edges()
-        n = len(nodes)
-        if len(edges):
-            rows = np.fromiter((self._row[int(u)] for u in edges[:, 0]), dtype=np.int64)
-            cols = np.fromiter((self._row[int(v)] for v in edges[:, 1]), dtype=np.int64)
-        else:
-            rows = cols = np.zeros(0, dtype=np.int64)
+        rows, cols = graph.index_of(edges[:, 0]), graph.index_of(edges[:, 1])
         adjacency = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
         dist = shortest_path(adjacency, directed=True, unweighted=True) if n else \
             np.zeros((0, 0))

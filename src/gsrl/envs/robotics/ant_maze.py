@@ -170,7 +170,7 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
     def __init__(self, goal_mode: str = "uniform", start_mode: str = "uniform",
                  obstacle: bool = False, distance_threshold: float = 2.5,
                  start_noise: float = 0.5, start_clearance: float = 1.0,
-                 motor_gear: float = 30.0, render_mode: str | None = None,
+                 motor_gear: float = MOTOR_GEAR, render_mode: str | None = None,
                  **ant_kwargs: Any) -> None:
         if goal_mode not in self.GOAL_MODES:
             raise ValueError(f"goal_mode must be one of {self.GOAL_MODES}, got {goal_mode!r}")
