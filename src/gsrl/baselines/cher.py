@@ -232,4 +232,6 @@ class CHERReplayBuffer(GoalHerReplayBuffer):
             dones=pick(real.dones, virtual.dones),
             rewards=pick(real.rewards, virtual.rewards),
             next_value_upper=upper,
+            relabelled=pick(th.zeros(len(real_batch), 1, dtype=th.bool, device=index.device),
+                            th.ones(nb_virtual, 1, dtype=th.bool, device=index.device)),
         )

@@ -261,6 +261,13 @@ class TrainConfig:
     value_bound_slack: int = key(1, ge=0, help=
         "hops of leeway of value_bound=map (for where in its cell a state lies and the success "
         "radius): a goal h hops away is bounded as if max(0, h - slack) steps away")
+    imitation: float = key(0.0, ge=0.0, help=
+        "beyond the paper: weight of goal-conditioned behaviour cloning in DDPG/TD3's actor "
+        "loss, mean ||pi(s, g) - a||^2 over the batch rows HER relabelled (g was reached later "
+        "in the same episode, so a is a step of a route to g); 0 = off")
+    imitation_filter: Literal["q", "none"] = key("q", help=
+        "which relabelled rows imitation clones: q = only where the critic values the stored "
+        "action above the actor's (Nair et al. 2018's Q-filter); none = all")
     dqn: DQNConfig = section(DQNConfig, "DQN-only settings")
     gsrl: GSRLConfig = section(GSRLConfig, "GSRL-only settings")
     cher: CHERConfig = section(CHERConfig, "CHER-only settings")

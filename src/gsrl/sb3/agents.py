@@ -185,6 +185,12 @@ def make_model(config: TrainConfig, env: VecEnv,
     if config.value_bound != "none" and backbone not in ("ddpg", "td3"):
         raise ConfigError(f"value_bound={config.value_bound} needs backbone ddpg or td3 "
                           f"(got {backbone}: SB3's own update)")
+    if config.imitation > 0 and backbone not in ("ddpg", "td3"):
+        raise ConfigError(f"imitation={config.imitation} needs backbone ddpg or td3 "
+                          f"(got {backbone}: SB3's own update)")
+    if config.imitation > 0 and not issubclass(replay_buffer_class, GoalHerReplayBuffer):
+        raise ConfigError(f"imitation={config.imitation} needs a GoalHerReplayBuffer, not "
+                          f"{replay_buffer_class.__name__}")
     buffer_kwargs = {"n_sampled_goal": config.n_sampled_goal,
                      "goal_selection_strategy": config.goal_selection_strategy}
     if config.target_relabel > 0:
@@ -231,7 +237,9 @@ def make_model(config: TrainConfig, env: VecEnv,
         extra = {"action_l2": float(config.action_l2 or 0.0),
                  "target_bounds": return_bounds(reward_levels, config.gamma)
                  if config.target_clip else None,
-                 "target_update": config.target_update}
+                 "target_update": config.target_update,
+                 "imitation": float(config.imitation),
+                 "imitation_filter": config.imitation_filter}
     return cls(**common, tau=config.tau, action_noise=noise,
                random_action_prob=config.random_action_prob, **extra)
 

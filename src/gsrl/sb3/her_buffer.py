@@ -46,7 +46,9 @@ __all__ = ["BoundedDictReplayBufferSamples", "GoalHerReplayBuffer", "stored_goal
 
 
 class BoundedDictReplayBufferSamples(NamedTuple):
-    """SB3's ``DictReplayBufferSamples`` with the map's bound on each ``V(s', g)``."""
+    """SB3's ``DictReplayBufferSamples`` with the map's bound on each ``V(s', g)`` and which
+    rows HER relabelled (``relabelled``, shape ``(n, 1)``, bool: the goal is an achieved goal of
+    the same episode, drawn by the relabelling strategy; what ``imitation`` imitates)."""
 
     observations: TensorDict
     actions: th.Tensor
@@ -55,6 +57,7 @@ class BoundedDictReplayBufferSamples(NamedTuple):
     rewards: th.Tensor
     discounts: th.Tensor | None = None
     next_value_upper: th.Tensor | None = None
+    relabelled: th.Tensor | None = None
 
 
 def stored_goals(obs: dict[str, np.ndarray], next_obs: dict[str, np.ndarray],
@@ -198,6 +201,8 @@ class GoalHerReplayBuffer(HerReplayBuffer):
             reached = np.concatenate((next_ag[real_batch, real_env],
                                       next_ag[virtual_batch, virtual_env]))
             upper = self.to_torch(self.value_bound.bounds(reached, goals).reshape(-1, 1))
+        relabelled = th.cat((th.zeros(len(real_batch), 1, dtype=th.bool),
+                             th.ones(nb_virtual, 1, dtype=th.bool))).to(real.actions.device)
         return BoundedDictReplayBufferSamples(
             observations={k: th.cat((real.observations[k], virtual.observations[k]))
                           for k in virtual.observations},
@@ -208,4 +213,5 @@ class GoalHerReplayBuffer(HerReplayBuffer):
             dones=th.cat((real.dones, virtual.dones)),
             rewards=th.cat((real.rewards, virtual.rewards)),
             next_value_upper=upper,
+            relabelled=relabelled,
         )

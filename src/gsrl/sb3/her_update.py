@@ -16,6 +16,14 @@ from the hops the transition graph knows) has each target clipped to
 ``r + gamma (1 - d) * next_value_upper`` (:func:`map_bounded_target`); ``train/value_bound_cut``
 logs the share of targets the bound lowered.
 
+and, with ``imitation`` > 0 (beyond the paper and HER), goal-conditioned behaviour cloning of
+the replay's own routes: the actor loss gains ``imitation * mean ||pi(s, g) - a||^2`` over the
+rows HER relabelled (their goal ``g`` is an achieved goal later in the same episode, so the
+stored action ``a`` is one step of a route that reached ``g``: GCSL's relabelled successes,
+Ghosh et al. 2019), kept where the critic prefers the stored action to the actor's with
+``imitation_filter="q"`` (Nair et al. 2018's Q-filter; :func:`imitation_term`);
+``train/imitation_kept`` logs the share of relabelled rows imitated.
+
 and, as an option, the HER code's schedule of the target networks: ``target_update="phase"``
 moves them once, after the phase's last gradient step (its ``update_target_net()`` after
 ``n_batches`` calls of ``train()``), instead of after every gradient step (SB3, the default).
@@ -87,6 +95,33 @@ def actor_objective(q: th.Tensor, actions: th.Tensor, action_l2: float) -> th.Te
     return loss + action_l2 * actions.pow(2).mean() if action_l2 > 0 else loss
 
 
+def imitation_term(pi: th.Tensor, actions: th.Tensor, relabelled: th.Tensor,
+                   q_pi: th.Tensor | None, q_stored: th.Tensor | None, weight: float
+                   ) -> tuple[th.Tensor, th.Tensor]:
+    """Behaviour cloning of the stored actions of HER's relabelled rows, and the share kept.
+
+    ``weight * sum_i m_i ||pi_i - a_i||^2 / max(1, sum_i r_i)`` with ``r_i`` the relabelled
+    rows and ``m_i = r_i`` (no filter) or ``m_i = r_i [Q(s_i, a_i) > Q(s_i, pi_i)]`` (the
+    Q-filter, when both values are given): the mean over relabelled rows of the squared
+    distance to the stored action, filtered rows counting 0.
+
+    :param pi: the actor's actions, ``(n, action_dim)`` (with gradients)
+    :param actions: the stored actions, ``(n, action_dim)``
+    :param relabelled: ``(n, 1)`` bool, the rows whose goal HER relabelled
+    :param q_pi: ``Q(s, pi(s))`` ``(n, 1)``, or None for no filter
+    :param q_stored: ``Q(s, a)`` ``(n, 1)``, or None for no filter
+    :param weight: the term's weight
+    :return: ``(loss, share of the relabelled rows kept)``
+    """
+    mask = relabelled.reshape(-1)
+    if q_pi is not None and q_stored is not None:
+        mask = mask & (q_stored.detach().reshape(-1) > q_pi.detach().reshape(-1))
+    n = relabelled.sum().clamp(min=1)
+    sq = (pi - actions).pow(2).sum(dim=1)
+    loss = weight * (sq * mask).sum() / n
+    return loss, mask.sum() / n
+
+
 def sparse_reward_levels(env: Any) -> tuple[float, float]:
     """``(failure reward, success reward)`` of a goal env, read off its ``compute_reward``: the
     reward for a goal far from the achieved one and for the achieved goal itself (-1/0 for
@@ -129,12 +164,23 @@ class HERUpdateMixin:
     :param target_update: ``"step"``: Polyak-average the target networks after every actor
         update (SB3); ``"phase"``: once per ``train()`` call, after its last gradient step (the
         HER code's ``update_target_net()`` once per cycle)
+    :param imitation: weight of the behaviour cloning of relabelled rows (:func:`imitation_term`);
+        0: none
+    :param imitation_filter: ``"q"``: only where ``Q(s, a) > Q(s, pi(s))``; ``"none"``: every
+        relabelled row
     """
 
     def __init__(self, *args: Any, target_bounds: tuple[float, float] | None = None,
-                 action_l2: float = 0.0, target_update: str = "step", **kwargs: Any):
+                 action_l2: float = 0.0, target_update: str = "step",
+                 imitation: float = 0.0, imitation_filter: str = "q", **kwargs: Any):
         if target_update not in ("step", "phase"):
             raise ValueError(f"target_update={target_update!r}: step or phase")
+        if imitation_filter not in ("q", "none"):
+            raise ValueError(f"imitation_filter={imitation_filter!r}: q or none")
+        if not imitation >= 0.0:
+            raise ValueError(f"imitation={imitation}: a weight >= 0")
+        self.imitation = float(imitation)
+        self.imitation_filter = imitation_filter
         self.target_bounds = None if target_bounds is None else (
             float(target_bounds[0]), float(target_bounds[1]))
         self.action_l2 = float(action_l2)
@@ -184,6 +230,7 @@ class HERUpdateMixin:
         critic_losses: list[th.Tensor] = []
         actor_losses: list[th.Tensor] = []
         bound_cuts: list[th.Tensor] = []
+        imitation_kept: list[th.Tensor] = []
         for _ in range(gradient_steps):
             self._n_updates += 1  # type: ignore[attr-defined]
             data = self.replay_buffer.sample(  # type: ignore[attr-defined]
@@ -221,8 +268,22 @@ class HERUpdateMixin:
 
             if self._n_updates % delay == 0:  # type: ignore[attr-defined]
                 pi = actor.mu(obs)
-                actor_loss = actor_objective(critic.q_networks[0](th.cat([obs, pi], dim=1)),
-                                             pi, self.action_l2)
+                q_pi = critic.q_networks[0](th.cat([obs, pi], dim=1))
+                actor_loss = actor_objective(q_pi, pi, self.action_l2)
+                if self.imitation > 0:
+                    relabelled = getattr(data, "relabelled", None)
+                    if relabelled is None:
+                        raise ValueError("imitation needs a replay buffer whose batches say "
+                                         "which rows HER relabelled (GoalHerReplayBuffer)")
+                    q_stored = None
+                    if self.imitation_filter == "q":
+                        with th.no_grad():
+                            q_stored = critic.q_networks[0](x)
+                    term, kept = imitation_term(pi, data.actions, relabelled,
+                                                q_pi if q_stored is not None else None,
+                                                q_stored, self.imitation)
+                    actor_loss = actor_loss + term
+                    imitation_kept.append(kept.detach())
                 actor.optimizer.zero_grad()
                 actor_loss.backward(inputs=actor_params)   # no critic gradients
                 actor.optimizer.step()
@@ -243,4 +304,7 @@ class HERUpdateMixin:
         if bound_cuts:
             self.logger.record("train/value_bound_cut",  # type: ignore[attr-defined]
                                float(th.stack(bound_cuts).mean()))
+        if imitation_kept:
+            self.logger.record("train/imitation_kept",  # type: ignore[attr-defined]
+                               float(th.stack(imitation_kept).mean()))
 
