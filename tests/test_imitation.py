@@ -3,7 +3,6 @@ or without the Q-filter."""
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,7 @@ import torch as th
 from gsrl.agent import make_agent
 from gsrl.config import ConfigError, TrainConfig
 from gsrl.sb3.her_update import imitation_term
-from gsrl.train import train
+from tiny_runs import tiny_her_run
 
 PI = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.5]]
 STORED = [[1.0, 0.0], [1.0, 0.0], [0.0, 0.0]]
@@ -107,25 +106,15 @@ def test_imitation_pulls_the_actor_towards_the_stored_actions() -> None:
     assert errors[10.0] < 0.75 * errors[0.0], errors
 
 
-def _run(tmp_path: Path, name: str, **keys: object) -> list[dict[str, str]]:
-    config = TrainConfig(env="PointMaze-U", algo="her", steps=1200, batch_size=32,
-                         buffer_size=20_000, net_arch=(32, 32), gradient_steps=4,
-                         learning_starts=200, eval_freq=1200, eval_episodes=1,
-                         progress_bar=False, threads=1, **keys)  # type: ignore[arg-type]
-    train(config, tmp_path / name, echo=False)
-    with (tmp_path / name / "progress.csv").open() as f:
-        return list(csv.DictReader(f))
-
-
 def test_runs_log_the_share_imitated(tmp_path: Path) -> None:
     """Without the filter every relabelled row is cloned (share 1); with it a share in [0, 1];
     the actor's losses differ from a run without the term; no key, no log."""
     def col(rows: list[dict[str, str]], key: str) -> list[float]:
         return [float(r[key]) for r in rows if r.get(key)]
 
-    off = _run(tmp_path, "off")
-    every = _run(tmp_path, "every", imitation=1.0, imitation_filter="none")
-    filtered = _run(tmp_path, "filtered", imitation=1.0)
+    off = tiny_her_run(tmp_path, "off")
+    every = tiny_her_run(tmp_path, "every", imitation=1.0, imitation_filter="none")
+    filtered = tiny_her_run(tmp_path, "filtered", imitation=1.0)
     assert col(every, "train/imitation_kept") and set(col(every, "train/imitation_kept")) == {1.0}
     kept = col(filtered, "train/imitation_kept")
     assert kept and all(0.0 <= k <= 1.0 for k in kept)

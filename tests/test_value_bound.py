@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +15,7 @@ from gsrl.core.value_bound import value_upper_bound
 from gsrl.proposers.graph_feed import GraphFeed
 from gsrl.sb3.her_update import map_bounded_target
 from gsrl.sb3.map_bound import MapValueBound
-from gsrl.train import train
+from tiny_runs import tiny_her_run
 
 
 def test_the_bound_by_hand() -> None:
@@ -79,21 +78,11 @@ def test_the_td_target_is_clipped_to_the_bound_by_hand() -> None:
     assert same is target and none is None
 
 
-def _run(tmp_path: Path, name: str, **keys: object) -> list[dict[str, str]]:
-    config = TrainConfig(env="PointMaze-U", algo="her", steps=1200, batch_size=32,
-                         buffer_size=20_000, net_arch=(32, 32), gradient_steps=4,
-                         learning_starts=200, eval_freq=1200, eval_episodes=1,
-                         progress_bar=False, threads=1, **keys)  # type: ignore[arg-type]
-    train(config, tmp_path / name, echo=False)
-    with (tmp_path / name / "progress.csv").open() as f:
-        return list(csv.DictReader(f))
-
-
 def test_a_run_with_the_bound(tmp_path: Path) -> None:
     """With no slack the bound lowers a share of the TD targets, logged, and the critic learns
     something else than without it."""
-    off = _run(tmp_path, "off")
-    tight = _run(tmp_path, "tight", value_bound="map", value_bound_slack=0)
+    off = tiny_her_run(tmp_path, "off")
+    tight = tiny_her_run(tmp_path, "tight", value_bound="map", value_bound_slack=0)
 
     def losses(rows: list[dict[str, str]]) -> list[str]:
         return [r["train/critic_loss"] for r in rows if r.get("train/critic_loss")]
