@@ -530,3 +530,21 @@ def test_the_ants_motors_are_maps_and_random_actions_do_not_flip_it() -> None:
     assert _upside_down_share(150.0) >= 0.5
     with pytest.raises(ValueError, match="motor_gear must be > 0"):
         make_env("AntMaze-U-Far", motor_gear=0.0)
+
+
+def test_an_ant_step_lasts_maps_tenth_of_a_second() -> None:
+    """One action lasts 0.1 s (FRAME_SKIP = 10 MuJoCo steps of 0.01 s), MAP's ant's; Gymnasium's
+    5 (0.05 s) on request; a step count that is not a positive integer is refused."""
+    from gsrl.envs.presets import make_env
+    from gsrl.envs.robotics.ant_maze import FRAME_SKIP
+
+    env = make_env("AntMaze-U-Far")
+    assert FRAME_SKIP == 10
+    assert env.unwrapped.ant_env.dt == pytest.approx(0.1)
+    env.close()
+    env = make_env("AntMaze-U-Far", frame_skip=5)
+    assert env.unwrapped.ant_env.dt == pytest.approx(0.05)
+    env.close()
+    for bad in (0, 2.5):
+        with pytest.raises(ValueError, match="frame_skip must be an integer >= 1"):
+            make_env("AntMaze-U-Far", frame_skip=bad)

@@ -55,6 +55,11 @@ has gear 150, with which uniformly random actions turn the ant upside down in 90
 episodes (0% with 30; measured, ``docs/implementation_details.md``), and an upside-down ant in
 a maze that never ends its episodes cannot walk again."""
 
+FRAME_SKIP = 10
+"""MuJoCo steps per env step: 10 of Gymnasium's 0.01 s, so one action lasts 0.1 s, as in the
+HIRO ant that MAP's AntMaze uses (timestep 0.02 s, frame skip 5); Gymnasium's ant takes 5
+(0.05 s), with which a 200-step episode is 10 s of the ant's time against the anchors' 20 s."""
+
 OBSTACLE = (7.5, 3.5, 8.5, 4.5)
 """The 1 x 1 block of ``AntMaze-U-Obstacle`` (App. F.1), ``(x0, y0, x1, y1)`` in the paper
 frame: the middle of the U's connecting corridor ``x in [6, 10], y in [2, 6]``, leaving 1.5 on
@@ -111,8 +116,9 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
     corridor ``y in [6, 10]``; the wall between is ``x in [-2, 6], y in [2, 6]``. With
     ``obstacle=True`` a static 1 x 1 block (:data:`OBSTACLE`) stands in the connecting corridor,
     added as a geom to a generated copy of Gymnasium's ant XML (the maze's cells are 4 x 4, so it
-    cannot be a maze cell). Physics and ant are the library's, but for the motors' gear:
-    :data:`MOTOR_GEAR` (MAP's ant: torques of +-30), not Gymnasium's 150.
+    cannot be a maze cell). Physics and ant are the library's, but for the motors' gear,
+    :data:`MOTOR_GEAR` (MAP's ant: torques of +-30), not Gymnasium's 150, and the length of a
+    step, :data:`FRAME_SKIP` MuJoCo steps (0.1 s, MAP's), not Gymnasium's 5 (0.05 s).
 
     ## Action Space
 
@@ -160,6 +166,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
     :param start_clearance: distance kept between uniform starts and walls / obstacle.
     :param motor_gear: the gear of the 8 motors (torque = action x gear); :data:`MOTOR_GEAR`
         (MAP's), Gymnasium's ant has 150.
+    :param frame_skip: MuJoCo steps of 0.01 s per env step; :data:`FRAME_SKIP` (0.1 s, MAP's),
+        Gymnasium's ant has 5.
     :param render_mode: ``None``, ``"rgb_array"``, ``"depth_array"`` or ``"human"``.
     :param ant_kwargs: passed to Gymnasium's ``AntEnv`` (e.g. ``width``, ``height``).
     """
@@ -170,8 +178,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
     def __init__(self, goal_mode: str = "uniform", start_mode: str = "uniform",
                  obstacle: bool = False, distance_threshold: float = 2.5,
                  start_noise: float = 0.5, start_clearance: float = 1.0,
-                 motor_gear: float = MOTOR_GEAR, render_mode: str | None = None,
-                 **ant_kwargs: Any) -> None:
+                 motor_gear: float = MOTOR_GEAR, frame_skip: int = FRAME_SKIP,
+                 render_mode: str | None = None, **ant_kwargs: Any) -> None:
         if goal_mode not in self.GOAL_MODES:
             raise ValueError(f"goal_mode must be one of {self.GOAL_MODES}, got {goal_mode!r}")
         if start_mode not in self.START_MODES:
@@ -183,6 +191,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
                              f"and {start_clearance}")
         if not motor_gear > 0:
             raise ValueError(f"motor_gear must be > 0, got {motor_gear}")
+        if int(frame_skip) != frame_skip or frame_skip < 1:
+            raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip}")
         self.goal_mode = goal_mode
         self.start_mode = start_mode
         self.obstacle = bool(obstacle)
@@ -195,7 +205,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
             xml = _write_obstacle_xml(tmp) if self.obstacle else None
             super().__init__(render_mode=render_mode, maze_map=U_MAZE, reward_type="sparse",
                              continuing_task=True, reset_target=False, xml_file=xml,
-                             include_cfrc_ext_in_observation=False, **ant_kwargs)
+                             include_cfrc_ext_in_observation=False,
+                             frame_skip=int(frame_skip), **ant_kwargs)
         # Maze.make_maze leaves its generated XML in the temp directory's parent; the model is
         # loaded, so remove it instead of leaving one file per env behind.
         with contextlib.suppress(OSError):
@@ -205,7 +216,7 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
         EzPickle.__init__(self, goal_mode=goal_mode, start_mode=start_mode, obstacle=obstacle,
                           distance_threshold=distance_threshold, start_noise=start_noise,
                           start_clearance=start_clearance, motor_gear=motor_gear,
-                          render_mode=render_mode, **ant_kwargs)
+                          frame_skip=frame_skip, render_mode=render_mode, **ant_kwargs)
 
     # ------------------------------------------------------------------ geometry
     def wall_rectangles(self) -> list[_Rect]:
