@@ -145,9 +145,9 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
                "(docs/results/fetchpush_obstacle)"),
     "ant": RecipeFamily(
         "ant", default=BASE, paper=BASE,
-        result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps, and "
-               "with the anchors' update schedule and reward radius after 126k-140k, the ant "
-               "upside down in most episodes under Gymnasium's motors, now MAP's "
+        result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps; with "
+               "the anchors' update schedule, reward radius and MAP's motors HER at 0.0 to "
+               "249k, its ant walking slowly; MAP's 0.1 s steps under way "
                "(docs/results/antmaze_anchor_schedule)"),
     "generic": RecipeFamily(
         "generic", default=BASE, paper=BASE,
