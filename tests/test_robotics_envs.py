@@ -541,9 +541,11 @@ def test_an_ant_step_lasts_maps_tenth_of_a_second() -> None:
     env = make_env("AntMaze-U-Far")
     assert FRAME_SKIP == 10
     assert env.unwrapped.ant_env.dt == pytest.approx(0.1)
+    assert env.unwrapped.metadata["render_fps"] == 10    # videos play at the ant's own pace
     env.close()
     env = make_env("AntMaze-U-Far", frame_skip=5)
     assert env.unwrapped.ant_env.dt == pytest.approx(0.05)
+    assert env.unwrapped.metadata["render_fps"] == 20
     env.close()
     for bad in (0, 2.5):
         with pytest.raises(ValueError, match="frame_skip must be an integer >= 1"):

@@ -213,6 +213,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
             os.remove(self.tmp_xml_file_path)
         self.motor_gear = float(motor_gear)
         self.ant_env.model.actuator_gear[:, 0] = self.motor_gear
+        # the library's class-level render_fps (50) is not the ant's: one frame per step of dt
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.ant_env.dt)}
         EzPickle.__init__(self, goal_mode=goal_mode, start_mode=start_mode, obstacle=obstacle,
                           distance_threshold=distance_threshold, start_noise=start_noise,
                           start_clearance=start_clearance, motor_gear=motor_gear,
