@@ -532,20 +532,21 @@ def test_the_ants_motors_are_maps_and_random_actions_do_not_flip_it() -> None:
         make_env("AntMaze-U-Far", motor_gear=0.0)
 
 
-def test_an_ant_step_lasts_maps_tenth_of_a_second() -> None:
-    """One action lasts 0.1 s (FRAME_SKIP = 10 MuJoCo steps of 0.01 s), MAP's ant's; Gymnasium's
-    5 (0.05 s) on request; a step count that is not a positive integer is refused."""
+def test_an_ant_step_lasts_as_gymnasiums_and_maps_on_request() -> None:
+    """One action lasts 0.05 s (FRAME_SKIP = 5 MuJoCo steps of 0.01 s, Gymnasium's); MAP's
+    0.1 s with frame_skip=10; render_fps follows the step (videos play at the ant's own pace);
+    a step count that is not a positive integer is refused."""
     from gsrl.envs.presets import make_env
     from gsrl.envs.robotics.ant_maze import FRAME_SKIP
 
     env = make_env("AntMaze-U-Far")
-    assert FRAME_SKIP == 10
-    assert env.unwrapped.ant_env.dt == pytest.approx(0.1)
-    assert env.unwrapped.metadata["render_fps"] == 10    # videos play at the ant's own pace
-    env.close()
-    env = make_env("AntMaze-U-Far", frame_skip=5)
+    assert FRAME_SKIP == 5
     assert env.unwrapped.ant_env.dt == pytest.approx(0.05)
     assert env.unwrapped.metadata["render_fps"] == 20
+    env.close()
+    env = make_env("AntMaze-U-Far", frame_skip=10)
+    assert env.unwrapped.ant_env.dt == pytest.approx(0.1)
+    assert env.unwrapped.metadata["render_fps"] == 10
     env.close()
     for bad in (0, 2.5):
         with pytest.raises(ValueError, match="frame_skip must be an integer >= 1"):

@@ -147,7 +147,7 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
         "ant", default=BASE, paper=BASE,
         result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps; with "
                "the anchors' update schedule, reward radius and MAP's motors HER at 0.0 to "
-               "249k, its ant walking slowly; MAP's 0.1 s steps under way "
+               "249k, its ant walking slowly; MAP's 0.1 s steps flip it "
                "(docs/results/antmaze_anchor_schedule)"),
     "generic": RecipeFamily(
         "generic", default=BASE, paper=BASE,

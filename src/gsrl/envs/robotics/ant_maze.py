@@ -55,10 +55,11 @@ has gear 150, with which uniformly random actions turn the ant upside down in 90
 episodes (0% with 30; measured, ``docs/implementation_details.md``), and an upside-down ant in
 a maze that never ends its episodes cannot walk again."""
 
-FRAME_SKIP = 10
-"""MuJoCo steps per env step: 10 of Gymnasium's 0.01 s, so one action lasts 0.1 s, as in the
-HIRO ant that MAP's AntMaze uses (timestep 0.02 s, frame skip 5); Gymnasium's ant takes 5
-(0.05 s), with which a 200-step episode is 10 s of the ant's time against the anchors' 20 s."""
+FRAME_SKIP = 5
+"""MuJoCo steps of 0.01 s per env step: Gymnasium's 5, so one action lasts 0.05 s. MAP's ant
+(HIRO's: timestep 0.02 s, frame skip 5) holds an action for 0.1 s; with 10 here HER's learnt
+policy turned the ant upside down in 50-75% of its training episodes after 110k steps, where
+with 5 it had flipped in none by 249k (``docs/implementation_details.md``)."""
 
 OBSTACLE = (7.5, 3.5, 8.5, 4.5)
 """The 1 x 1 block of ``AntMaze-U-Obstacle`` (App. F.1), ``(x0, y0, x1, y1)`` in the paper
@@ -116,9 +117,9 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
     corridor ``y in [6, 10]``; the wall between is ``x in [-2, 6], y in [2, 6]``. With
     ``obstacle=True`` a static 1 x 1 block (:data:`OBSTACLE`) stands in the connecting corridor,
     added as a geom to a generated copy of Gymnasium's ant XML (the maze's cells are 4 x 4, so it
-    cannot be a maze cell). Physics and ant are the library's, but for the motors' gear,
-    :data:`MOTOR_GEAR` (MAP's ant: torques of +-30), not Gymnasium's 150, and the length of a
-    step, :data:`FRAME_SKIP` MuJoCo steps (0.1 s, MAP's), not Gymnasium's 5 (0.05 s).
+    cannot be a maze cell). Physics and ant are the library's, but for the motors' gear:
+    :data:`MOTOR_GEAR` (MAP's ant: torques of +-30), not Gymnasium's 150. A step lasts 0.05 s
+    (:data:`FRAME_SKIP`, Gymnasium's; MAP's lasts 0.1 s).
 
     ## Action Space
 
@@ -166,8 +167,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
     :param start_clearance: distance kept between uniform starts and walls / obstacle.
     :param motor_gear: the gear of the 8 motors (torque = action x gear); :data:`MOTOR_GEAR`
         (MAP's), Gymnasium's ant has 150.
-    :param frame_skip: MuJoCo steps of 0.01 s per env step; :data:`FRAME_SKIP` (0.1 s, MAP's),
-        Gymnasium's ant has 5.
+    :param frame_skip: MuJoCo steps of 0.01 s per env step; :data:`FRAME_SKIP` (Gymnasium's,
+        0.05 s); 10 gives MAP's 0.1 s.
     :param render_mode: ``None``, ``"rgb_array"``, ``"depth_array"`` or ``"human"``.
     :param ant_kwargs: passed to Gymnasium's ``AntEnv`` (e.g. ``width``, ``height``).
     """
