@@ -551,3 +551,32 @@ def test_an_ant_step_lasts_as_gymnasiums_and_maps_on_request() -> None:
     for bad in (0, 2.5):
         with pytest.raises(ValueError, match="frame_skip must be an integer >= 1"):
             make_env("AntMaze-U-Far", frame_skip=bad)
+
+
+def test_an_upside_down_ant_ends_its_episode_on_request() -> None:
+    """torso_up_z by hand; with end_upside_down=True the step that leaves the torso upside down
+    truncates the episode (never terminates it), upright steps do not; without it the episode
+    goes on; info["upside_down"] reports the orientation either way."""
+    from gsrl.envs.presets import make_env
+    from gsrl.envs.robotics.ant_maze import torso_up_z
+
+    assert torso_up_z(np.array([1.0, 0.0, 0.0, 0.0])) == pytest.approx(1.0)     # upright
+    assert torso_up_z(np.array([0.0, 1.0, 0.0, 0.0])) == pytest.approx(-1.0)    # 180 deg on x
+    half = np.sqrt(0.5)                                                         # 90 deg on y
+    assert torso_up_z(np.array([half, 0.0, half, 0.0])) == pytest.approx(0.0)
+    assert torso_up_z(np.array([half, 0.0, 0.0, half])) == pytest.approx(1.0)   # yaw only
+
+    zero = np.zeros(8, dtype=np.float32)
+    for end in (True, False):
+        env = make_env("AntMaze-U-Far", end_upside_down=end)
+        env.reset(seed=0)
+        _, _, terminated, truncated, info = env.step(zero)
+        assert not terminated and not truncated and info["upside_down"] is False
+        ant = env.unwrapped.ant_env
+        qpos, qvel = ant.data.qpos.copy(), ant.data.qvel.copy()
+        qpos[2], qpos[3:7] = 0.6, [0.0, 1.0, 0.0, 0.0]    # on its back above the floor
+        ant.set_state(qpos, qvel * 0)
+        _, _, terminated, truncated, info = env.step(zero)
+        assert info["upside_down"] is True and not terminated
+        assert truncated is end
+        env.close()

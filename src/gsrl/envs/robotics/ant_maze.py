@@ -34,6 +34,7 @@ __all__ = [
     "OFFSET",
     "START",
     "AntMazeUEnv",
+    "torso_up_z",
 ]
 
 OFFSET = np.array([4.0, 4.0])
@@ -65,6 +66,15 @@ OBSTACLE = (7.5, 3.5, 8.5, 4.5)
 """The 1 x 1 block of ``AntMaze-U-Obstacle`` (App. F.1), ``(x0, y0, x1, y1)`` in the paper
 frame: the middle of the U's connecting corridor ``x in [6, 10], y in [2, 6]``, leaving 1.5 on
 either side (the ant's legs span about 1.6)."""
+
+
+
+def torso_up_z(quaternion: np.ndarray) -> float:
+    """The world-z component of the torso's up axis for its orientation quaternion
+    ``(w, x, y, z)`` (MuJoCo's order): ``1 - 2 (x^2 + y^2)``; below 0 the ant is upside down."""
+    _, x, y, _ = (float(q) for q in quaternion)
+    return 1.0 - 2.0 * (x * x + y * y)
+
 
 _WALL_HALF_HEIGHT = 1.0  # Gymnasium's maze walls: maze_height / 2 * scaling = 0.5 / 2 * 4
 _Rect = tuple[float, float, float, float]
@@ -155,7 +165,11 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
 
     Never terminated (the library's ``continuing_task=True``; the goal does not move when
     reached, ``reset_target=False``); truncated by ``TimeLimit`` (200 training / 500 evaluation
-    steps, see :mod:`gsrl.envs.presets`).
+    steps, see :mod:`gsrl.envs.presets`). With ``end_upside_down=True`` an episode is also
+    truncated (not terminated: the value still bootstraps) at the step that leaves the torso
+    upside down (:func:`torso_up_z` below 0), from which the ant cannot walk again; Gymnasium's
+    own ``Ant`` ends such "unhealthy" episodes (there by torso height, and as a termination).
+    ``info["upside_down"]`` says whether the torso is upside down after every step.
 
     ## Arguments
 
@@ -169,6 +183,7 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
         (MAP's), Gymnasium's ant has 150.
     :param frame_skip: MuJoCo steps of 0.01 s per env step; :data:`FRAME_SKIP` (Gymnasium's,
         0.05 s); 10 gives MAP's 0.1 s.
+    :param end_upside_down: truncate the episode when the torso turns upside down.
     :param render_mode: ``None``, ``"rgb_array"``, ``"depth_array"`` or ``"human"``.
     :param ant_kwargs: passed to Gymnasium's ``AntEnv`` (e.g. ``width``, ``height``).
     """
@@ -180,7 +195,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
                  obstacle: bool = False, distance_threshold: float = 2.5,
                  start_noise: float = 0.5, start_clearance: float = 1.0,
                  motor_gear: float = MOTOR_GEAR, frame_skip: int = FRAME_SKIP,
-                 render_mode: str | None = None, **ant_kwargs: Any) -> None:
+                 end_upside_down: bool = False, render_mode: str | None = None,
+                 **ant_kwargs: Any) -> None:
         if goal_mode not in self.GOAL_MODES:
             raise ValueError(f"goal_mode must be one of {self.GOAL_MODES}, got {goal_mode!r}")
         if start_mode not in self.START_MODES:
@@ -200,6 +216,7 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
         self.distance_threshold = float(distance_threshold)
         self.start_noise = float(start_noise)
         self.start_clearance = float(start_clearance)
+        self.end_upside_down = bool(end_upside_down)
         self._rects: list[_Rect] = _wall_rectangles() + ([OBSTACLE] if self.obstacle else [])
         self._pending: dict[str, np.ndarray | None] = {"start": None, "goal": None}
         with tempfile.TemporaryDirectory(prefix="gsrl-antmaze-") as tmp:
@@ -219,7 +236,8 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
         EzPickle.__init__(self, goal_mode=goal_mode, start_mode=start_mode, obstacle=obstacle,
                           distance_threshold=distance_threshold, start_noise=start_noise,
                           start_clearance=start_clearance, motor_gear=motor_gear,
-                          frame_skip=frame_skip, render_mode=render_mode, **ant_kwargs)
+                          frame_skip=frame_skip, end_upside_down=end_upside_down,
+                          render_mode=render_mode, **ant_kwargs)
 
     # ------------------------------------------------------------------ geometry
     def wall_rectangles(self) -> list[_Rect]:
@@ -314,9 +332,13 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
              ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """One step of the library's ant (reward from :meth:`compute_reward`, radius 2.5).
 
-        :return: ``(obs, reward, terminated=False, truncated=False, info)``.
+        :return: ``(obs, reward, terminated=False, truncated, info)``; ``truncated`` only
+            when ``end_upside_down`` and the step left the torso upside down.
         """
         obs, reward, terminated, truncated, info = super().step(action)
+        upside_down = torso_up_z(self.ant_env.data.qpos[3:7]) < 0.0
+        info["upside_down"] = upside_down
+        truncated = bool(truncated) or (self.end_upside_down and upside_down)
         return obs, float(reward), terminated, truncated, self._with_success(obs, info)
 
     def _with_success(self, obs: dict[str, np.ndarray], info: dict[str, Any]
