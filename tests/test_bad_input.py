@@ -60,6 +60,7 @@ RANGES: dict[str, tuple[float | None, bool, float | None, bool]] = {
     "gsrl.target_share": (0, False, 1, False), "gsrl.give_up": (0, False, None, False),
     "gsrl.target_share_unmapped": (0, False, 1, False), "target_relabel": (0, False, 1, False),
     "value_bound_slack": (0, False, None, False), "reward_radius": (0, False, None, False),
+    "behaviour_radius": (0, False, None, False),
     "imitation": (0, False, None, False),
     "gsrl.stuck_explore": (0, False, None, False),
     "gsrl.depth": (0, False, None, False),

@@ -10,7 +10,7 @@ from gsrl.config import TrainConfig, build_config
 from gsrl.envs.presets import make_env
 from gsrl.proposers.base import EnvGoalProposer, GoalProposer
 from gsrl.sb3.normalize import GoalVecNormalize, dummy_of
-from gsrl.sb3.wrappers import BehaviourGoalWrapper
+from gsrl.sb3.wrappers import BehaviourGoalWrapper, radius_success
 from gsrl.train import build_agent, make_eval_env
 from maze_walks import u_far_walked_feed
 
@@ -131,3 +131,40 @@ def test_an_outer_wrapper_adds_to_the_goal_report_through_the_public_api() -> No
         *_, info = env.step(np.zeros(2, np.float32))
     assert info["goal_report"]["goal/waypoint_steps"] == 12.0
     assert {"goal/is_s_last", "goal/on_boundary"} <= set(info["goal_report"])
+
+
+def test_radius_success_by_hand() -> None:
+    success = radius_success(0.5)
+    assert success(np.array([0.0, 0.0]), np.array([0.3, 0.4])) == 0.0     # 0.5: not < 0.5
+    assert success(np.array([0.0, 0.0]), np.array([0.3, 0.39])) == 1.0
+    np.testing.assert_array_equal(
+        success(np.array([[0.0, 0.0], [1.0, 1.0]]), np.array([[0.0, 0.1], [2.0, 1.0]])),
+        [1.0, 0.0])
+    with pytest.raises(ValueError, match="radius must be > 0"):
+        radius_success(0.0)
+
+
+def test_behaviour_radius_judges_behaviour_goals_but_not_the_target() -> None:
+    """A behaviour goal 0.6 from the start is reached at once for the env (success radius 1.0)
+    and never with behaviour_radius=0.1 while the point stands still; the target's success is
+    the env's either way; the config key reaches the training env's wrapper."""
+    for radius, expected in ((None, 1.0), (0.1, 0.0)):
+        env = make_env("PointMaze-U")
+        obs, _ = env.reset(seed=3)
+        goal = (obs["achieved_goal"] + np.array([0.6, 0.0])).astype(np.float32)
+        wrapped = BehaviourGoalWrapper(
+            env, FixedGoal(goal), success=None if radius is None else radius_success(radius))
+        wrapped.reset(seed=3)
+        for _ in range(5):
+            obs, _, _, _, info = wrapped.step(np.zeros(2, dtype=np.float32))
+            assert info["is_success"] == expected
+            target = env.unwrapped.compute_success(obs["achieved_goal"], wrapped.target_goal)
+            assert info["target_success"] == float(target)
+    agent = build_agent(build_config(sets=["env=PointMaze-U", "algo=gsrl", "behaviour_radius=0.1",
+                                           "net_arch=[16,16]", "progress_bar=false"]))
+    found = agent.model.get_env().envs[0]
+    while not isinstance(found, BehaviourGoalWrapper):
+        found = found.env
+    assert found._success is not None
+    assert found._success(np.zeros(2), np.array([0.05, 0.0])) == 1.0
+    assert found._success(np.zeros(2), np.array([0.5, 0.0])) == 0.0

@@ -52,7 +52,7 @@ from gsrl.sb3.her_buffer import GoalHerReplayBuffer
 from gsrl.sb3.her_update import sparse_reward_levels
 from gsrl.sb3.map_bound import MapValueBound
 from gsrl.sb3.normalize import GoalVecNormalize
-from gsrl.sb3.wrappers import BehaviourGoalWrapper, EpisodeEndHook
+from gsrl.sb3.wrappers import BehaviourGoalWrapper, EpisodeEndHook, radius_success
 from gsrl.selector import GroupSelector
 
 
@@ -289,7 +289,10 @@ def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
 
     def build_train_env() -> gym.Env:
         # NaN/inf in observations or rewards stop the run before the graph or buffer see them
-        behaviour = BehaviourGoalWrapper(FiniteCheckWrapper(base), proposer, feed)
+        behaviour = BehaviourGoalWrapper(
+            FiniteCheckWrapper(base), proposer, feed,
+            success=radius_success(config.behaviour_radius) if config.behaviour_radius > 0
+            else None)
         env: gym.Env = behaviour
         if planner is not None and config.map.train_planner:
             env = PlannerWrapper(env, planner, config.map.replan_every, relabel_reward=True)

@@ -254,6 +254,11 @@ class TrainConfig:
         "should differ from the success radius (which evaluation and success keep): MAP and "
         "PIG train AntMaze with 0.1 and judge success within 2.5; 0 = the env's own (needs an "
         "env with a reward_threshold attribute: the built-in mazes and AntMaze)")
+    behaviour_radius: float = key(0.0, ge=0.0, help=
+        "radius within which a behaviour goal other than the env's target counts as reached "
+        "(goal/reached, go-explore, give-up, the selector's labels), ||ag - g|| < radius; 0 = "
+        "the env's own success test. AntMaze's map-boundary goals lie inside its 2.5 success "
+        "radius of the start, so each was 'reached' at step 1 and GSRL's ant never moved")
     value_bound: Literal["none", "map"] = key("none", help=
         "beyond the paper: map = clip DDPG/TD3's TD targets to the value the transition graph "
         "allows, r + gamma * V_max(s', g) with V_max from the graph hops between the cells of "

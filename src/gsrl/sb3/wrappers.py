@@ -58,6 +58,23 @@ def goal_success(env: gym.Env, achieved_goal: np.ndarray, goal: np.ndarray,
     return _scalar(success_function(env)(achieved_goal, goal))
 
 
+def radius_success(radius: float) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """Success (``1.0``/``0.0``) within ``radius`` of the goal, ``||ag - g|| < radius``,
+    vectorised over leading axes (the config key ``behaviour_radius``).
+
+    :param radius: the radius (> 0)
+    :raises ValueError: ``radius <= 0``
+    """
+    if not radius > 0:
+        raise ValueError(f"radius must be > 0, got {radius}")
+
+    def success(achieved_goal: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        gap = np.asarray(achieved_goal, dtype=np.float64) - np.asarray(goal, dtype=np.float64)
+        return (np.linalg.norm(gap, axis=-1) < radius).astype(np.float64)
+
+    return success
+
+
 def _scalar(value: Any) -> float:
     """A success value (bool, numpy scalar or 1-element array) as a float."""
     return float(np.asarray(value).reshape(-1)[0])
@@ -75,9 +92,12 @@ class BehaviourGoalWrapper(gym.Wrapper):
     :param proposer: chooses the behaviour goal at each reset
     :param feed: optional graph feed, given every transition before the proposer chooses
         (GSRL's map; HER runs keep a passive one for exploration statistics)
+    :param success: how a behaviour goal other than the target is judged reached, ``(ag, g)
+        -> 0/1`` (e.g. :func:`radius_success`); ``None``: the env's (:func:`success_function`)
     """
 
-    def __init__(self, env: gym.Env, proposer: GoalProposer, feed: GraphFeed | None = None):
+    def __init__(self, env: gym.Env, proposer: GoalProposer, feed: GraphFeed | None = None,
+                 success: Callable[[np.ndarray, np.ndarray], Any] | None = None):
         super().__init__(env)
         self.proposer = proposer
         self.feed = feed
@@ -88,8 +108,8 @@ class BehaviourGoalWrapper(gym.Wrapper):
         self._reached_at: int | None = None    # first step the behaviour goal was reached
         self._goal_report: dict[str, float] = {}
         self._reporters: list[Callable[[], dict[str, float]]] = []
-        # looked up on the first behaviour-goal step, not per step (HER never needs them)
-        self._success: Callable[[np.ndarray, np.ndarray], Any] | None = None
+        # given, or looked up on the first behaviour-goal step (HER never needs it)
+        self._success: Callable[[np.ndarray, np.ndarray], Any] | None = success
         terminated = getattr(env.unwrapped, "compute_terminated", None)
         self._compute_terminated = terminated if callable(terminated) else None
 
