@@ -417,3 +417,18 @@ def test_a_run_saves_the_statistics_and_gsrl_eval_uses_them(tmp_path: Path) -> N
 def test_bad_values_of_the_new_keys(key: str, value: Any) -> None:
     with pytest.raises(ConfigError, match=key):
         apply_overrides(TrainConfig(), {key: value}).validate()
+
+
+@pytest.mark.parametrize(("gradient_steps", "updates"), [(5, 15), (-1, 60)])
+def test_gradient_steps_minus_one_updates_once_per_env_step_of_the_episode(
+        gradient_steps: int, updates: int) -> None:
+    """Updates follow each 20-step episode once learning has started (after 40 steps):
+    episodes end at 60, 80, 100, so 3 x 5 with gradient_steps=5 and 3 x 20 with -1 (one per
+    env step of the episode, SB3's -1, so an episode truncated early gets fewer)."""
+    th.set_num_threads(1)
+    config = TrainConfig(algo="her", gradient_steps=gradient_steps, train_episode_steps=20,
+                         learning_starts=40, batch_size=16, net_arch=(8, 8), threads=1,
+                         progress_bar=False)
+    agent = make_agent("PointMaze-U", config)
+    agent.model.learn(100)
+    assert agent.model._n_updates == updates

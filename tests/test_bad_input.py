@@ -43,7 +43,7 @@ RANGES: dict[str, tuple[float | None, bool, float | None, bool]] = {
     "learning_rate": (0, True, None, False), "batch_size": (1, False, None, False),
     "gamma": (0, True, 1, False), "tau": (0, True, 1, False),
     "buffer_size": (1, False, None, False), "learning_starts": (0, False, None, False),
-    "gradient_steps": (0, False, None, False), "action_noise": (0, False, None, False),
+    "gradient_steps": (-1, False, None, False), "action_noise": (0, False, None, False),
     "random_action_prob": (0, False, 1, False), "n_sampled_goal": (1, False, None, False),
     "eval_freq": (1, False, None, False), "eval_episodes": (1, False, None, False),
     "threads": (1, False, 1024, False), "checkpoint_every": (0, False, None, False),

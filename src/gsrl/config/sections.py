@@ -217,9 +217,10 @@ class TrainConfig:
         "replay buffer capacity in transitions (HER benchmark: 1e6)")
     learning_starts: int = key(1000, ge=0, help=
         "env steps of uniformly random actions before learning starts (>= one episode)")
-    gradient_steps: int = key(UNSET, ge=0, help=
+    gradient_steps: int = key(UNSET, ge=-1, help=
         "gradient steps after each collected episode (F.3: 50 batches per trajectory; FetchPush: "
-        "10 per 50-step episode)")
+        "10 per 50-step episode); -1 = as many as the episode's env steps (SB3's -1), so an "
+        "episode that ends early gets fewer")
     action_noise: float = key(UNSET, ge=0.0, help=
         "std of additive Gaussian action noise, in units of the action range (F.3: 0.2)")
     random_action_prob: float = key(UNSET, ge=0.0, le=1.0, help=
