@@ -146,6 +146,32 @@ def test_td_target_by_hand() -> None:
     np.testing.assert_allclose(unclipped.numpy().ravel(), [3.9, -99.0, -9.8, -1.0], rtol=1e-6)
 
 
+
+def test_absorbing_terminal_target_by_hand() -> None:
+    """gamma 0.9: a terminal transition away from the goal is worth -1 / 0.1 = -10 (the worst
+    return), one at the goal 0; non-terminal rows are the usual target."""
+    r = th.tensor([[-1.0], [0.0], [-1.0]])
+    d = th.tensor([[1.0], [1.0], [0.0]])
+    next_q = th.tensor([[-3.0], [-3.0], [-3.0]])
+    y = td_target(r, d, 0.9, next_q, None, absorbing_gamma=0.9)
+    np.testing.assert_allclose(y.numpy().ravel(), [-10.0, 0.0, -3.7], rtol=1e-6)
+    clipped = td_target(r, d, 0.9, next_q, (-5.0, 0.0), absorbing_gamma=0.9)
+    np.testing.assert_allclose(clipped.numpy().ravel(), [-5.0, 0.0, -3.7], rtol=1e-6)
+    np.testing.assert_allclose(td_target(r, d, 0.9, next_q, None).numpy().ravel(),
+                               [-1.0, 0.0, -3.7], rtol=1e-6)   # SB3's: a terminal is worth 0
+
+
+def test_absorbing_terminals_reach_the_update_and_need_ddpg_or_td3() -> None:
+    config = TrainConfig(algo="her", absorbing_terminals=True, net_arch=(8, 8), threads=1,
+                         progress_bar=False)
+    assert make_agent("PointMaze-U", config).model.absorbing_terminals is True
+    assert make_agent("PointMaze-U", TrainConfig(
+        algo="her", net_arch=(8, 8), threads=1, progress_bar=False)).model.absorbing_terminals \
+        is False
+    with pytest.raises(ConfigError, match="absorbing_terminals=true needs backbone ddpg or td3"):
+        make_agent("PointMaze-U", TrainConfig(algo="her", backbone="sac",
+                                              absorbing_terminals=True))
+
 def test_actor_objective_by_hand() -> None:
     q = th.tensor([[-2.0], [-4.0]])
     pi = th.tensor([[0.5, -1.0], [0.0, 1.0]])

@@ -122,7 +122,8 @@ CHOICES = {
 BOOLS = {"graph_stats", "progress_bar", "map.distance_floor", "map.eval_planner",
          "gsrl.eval_waypoints", "gsrl.waypoints_to_target", "gsrl.target_route",
          "goalgan.train_without_goid",
-         "map.train_planner", "normalize", "target_clip", "eval_policy_alone"}
+         "map.train_planner", "normalize", "target_clip", "eval_policy_alone",
+         "absorbing_terminals"}
 FREE_TEXT = {"env", "maze"}  # env: checked against the env registry (check_env_id), not by
 # validate(); maze: a file or maze text, checked by gsrl.envs.custom_maze (test_custom_maze.py)
 TRUE_WORDS = {"true", "yes", "1", "on", "false", "no", "0", "off"}

@@ -554,11 +554,14 @@ def test_an_ant_step_lasts_as_gymnasiums_and_maps_on_request() -> None:
 
 
 def test_an_upside_down_ant_ends_its_episode_on_request() -> None:
-    """torso_up_z by hand; with end_upside_down=True the step that leaves the torso upside down
-    truncates the episode (never terminates it), upright steps do not; without it the episode
-    goes on; info["upside_down"] reports the orientation either way."""
+    """torso_up_z by hand; end_upside_down "truncate" / "terminate" end the episode at the step
+    that leaves the torso upside down (truncated / terminated, also for a behaviour goal, whose
+    termination is re-asked from compute_terminated), upright steps do not; "never" goes on;
+    info["upside_down"] reports the orientation either way; a bad mode is refused."""
     from gsrl.envs.presets import make_env
     from gsrl.envs.robotics.ant_maze import torso_up_z
+    from gsrl.proposers.base import GoalProposer
+    from gsrl.sb3.wrappers import BehaviourGoalWrapper
 
     assert torso_up_z(np.array([1.0, 0.0, 0.0, 0.0])) == pytest.approx(1.0)     # upright
     assert torso_up_z(np.array([0.0, 1.0, 0.0, 0.0])) == pytest.approx(-1.0)    # 180 deg on x
@@ -566,9 +569,16 @@ def test_an_upside_down_ant_ends_its_episode_on_request() -> None:
     assert torso_up_z(np.array([half, 0.0, half, 0.0])) == pytest.approx(0.0)
     assert torso_up_z(np.array([half, 0.0, 0.0, half])) == pytest.approx(1.0)   # yaw only
 
+    class Near(GoalProposer):
+        def choose(self, observation):
+            return observation["achieved_goal"] + np.array([1.0, 0.0])
+
     zero = np.zeros(8, dtype=np.float32)
-    for end in (True, False):
-        env = make_env("AntMaze-U-Far", end_upside_down=end)
+    for mode, behaviour in (("truncate", False), ("terminate", False), ("terminate", True),
+                            ("never", False)):
+        env = make_env("AntMaze-U-Far", end_upside_down=mode)
+        if behaviour:
+            env = BehaviourGoalWrapper(env, Near())
         env.reset(seed=0)
         _, _, terminated, truncated, info = env.step(zero)
         assert not terminated and not truncated and info["upside_down"] is False
@@ -577,6 +587,8 @@ def test_an_upside_down_ant_ends_its_episode_on_request() -> None:
         qpos[2], qpos[3:7] = 0.6, [0.0, 1.0, 0.0, 0.0]    # on its back above the floor
         ant.set_state(qpos, qvel * 0)
         _, _, terminated, truncated, info = env.step(zero)
-        assert info["upside_down"] is True and not terminated
-        assert truncated is end
+        assert info["upside_down"] is True
+        assert (terminated, truncated) == (mode == "terminate", mode == "truncate")
         env.close()
+    with pytest.raises(ValueError, match="end_upside_down must be one of"):
+        make_env("AntMaze-U-Far", end_upside_down=True)

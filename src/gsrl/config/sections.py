@@ -260,6 +260,11 @@ class TrainConfig:
         "(goal/reached, go-explore, give-up, the selector's labels), ||ag - g|| < radius; 0 = "
         "the env's own success test. AntMaze's map-boundary goals lie inside its 2.5 success "
         "radius of the start, so each was 'reached' at step 1 and GSRL's ant never moved")
+    absorbing_terminals: bool = key(False, help=
+        "DDPG/TD3: a terminal next state is absorbing, worth its reward forever (r / (1 - "
+        "gamma) for the same goal), not 0, which for -1/0 goal rewards is the best value there "
+        "is; for envs that terminate where the agent can never leave (AntMaze's "
+        "end_upside_down=terminate); false = SB3's target")
     value_bound: Literal["none", "map"] = key("none", help=
         "beyond the paper: map = clip DDPG/TD3's TD targets to the value the transition graph "
         "allows, r + gamma * V_max(s', g) with V_max from the graph hops between the cells of "

@@ -185,6 +185,9 @@ def make_model(config: TrainConfig, env: VecEnv,
     if config.value_bound != "none" and backbone not in ("ddpg", "td3"):
         raise ConfigError(f"value_bound={config.value_bound} needs backbone ddpg or td3 "
                           f"(got {backbone}: SB3's own update)")
+    if config.absorbing_terminals and backbone not in ("ddpg", "td3"):
+        raise ConfigError(f"absorbing_terminals=true needs backbone ddpg or td3 "
+                          f"(got {backbone}: SB3's own update)")
     if config.imitation > 0 and backbone not in ("ddpg", "td3"):
         raise ConfigError(f"imitation={config.imitation} needs backbone ddpg or td3 "
                           f"(got {backbone}: SB3's own update)")
@@ -239,7 +242,8 @@ def make_model(config: TrainConfig, env: VecEnv,
                  if config.target_clip else None,
                  "target_update": config.target_update,
                  "imitation": float(config.imitation),
-                 "imitation_filter": config.imitation_filter}
+                 "imitation_filter": config.imitation_filter,
+                 "absorbing_terminals": bool(config.absorbing_terminals)}
     return cls(**common, tau=config.tau, action_noise=noise,
                random_action_prob=config.random_action_prob, **extra)
 

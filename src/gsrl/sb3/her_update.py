@@ -69,9 +69,19 @@ def return_bounds(reward_levels: tuple[float, float], gamma: float) -> tuple[flo
 
 
 def td_target(rewards: th.Tensor, dones: th.Tensor, discounts: th.Tensor | float,
-              next_q: th.Tensor, bounds: tuple[float, float] | None) -> th.Tensor:
-    """``y = r + gamma (1 - d) Q'``, clipped to ``bounds`` (HER's ``clip_return``) if given."""
+              next_q: th.Tensor, bounds: tuple[float, float] | None,
+              absorbing_gamma: float | None = None) -> th.Tensor:
+    """``y = r + gamma (1 - d) Q'``, clipped to ``bounds`` (HER's ``clip_return``) if given.
+
+    With ``absorbing_gamma`` (the config key ``absorbing_terminals``) a terminal next state is
+    absorbing, not worth 0: the agent stays there and gets its reward ``r`` for the same goal at
+    every later step, ``V(s') = r / (1 - gamma)``, so ``y = r + gamma d r / (1 - gamma) +
+    gamma (1 - d) Q'`` (``r / (1 - gamma)`` for a terminal transition). For -1/0 goal rewards
+    a terminal state away from the goal is then the worst there is, not the best.
+    """
     target = rewards + (1 - dones) * discounts * next_q
+    if absorbing_gamma is not None:
+        target = target + dones * discounts * rewards / (1.0 - absorbing_gamma)
     return target if bounds is None else target.clamp(bounds[0], bounds[1])
 
 
@@ -168,11 +178,13 @@ class HERUpdateMixin:
         0: none
     :param imitation_filter: ``"q"``: only where ``Q(s, a) > Q(s, pi(s))``; ``"none"``: every
         relabelled row
+    :param absorbing_terminals: value a terminal next state as absorbing (:func:`td_target`)
     """
 
     def __init__(self, *args: Any, target_bounds: tuple[float, float] | None = None,
                  action_l2: float = 0.0, target_update: str = "step",
-                 imitation: float = 0.0, imitation_filter: str = "q", **kwargs: Any):
+                 imitation: float = 0.0, imitation_filter: str = "q",
+                 absorbing_terminals: bool = False, **kwargs: Any):
         if target_update not in ("step", "phase"):
             raise ValueError(f"target_update={target_update!r}: step or phase")
         if imitation_filter not in ("q", "none"):
@@ -185,16 +197,18 @@ class HERUpdateMixin:
             float(target_bounds[0]), float(target_bounds[1]))
         self.action_l2 = float(action_l2)
         self.target_update = target_update
+        self.absorbing_terminals = bool(absorbing_terminals)
         super().__init__(*args, **kwargs)
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         policy: Any = self.policy  # type: ignore[attr-defined]
         if not _flatten_once(policy):   # e.g. a learned features extractor: SB3's loop
             if self.target_bounds is not None or self.action_l2 > 0 \
-                    or self.target_update != "step" \
+                    or self.target_update != "step" or self.absorbing_terminals \
                     or getattr(self.replay_buffer, "value_bound", None) is not None:  # type: ignore[attr-defined]
-                raise ValueError("target clipping, action_l2, target_update=phase and "
-                                 "value_bound=map need parameter-free features extractors "
+                raise ValueError("target clipping, action_l2, target_update=phase, "
+                                 "absorbing_terminals and value_bound=map need "
+                                 "parameter-free features extractors "
                                  "(SB3's CombinedExtractor)")
             super().train(gradient_steps, batch_size)  # type: ignore[misc]
             return
@@ -218,6 +232,7 @@ class HERUpdateMixin:
         delay = int(self.policy_delay)  # type: ignore[attr-defined]
         gamma = float(self.gamma)  # type: ignore[attr-defined]
         per_step = self.target_update == "step"
+        absorbing_gamma = gamma if self.absorbing_terminals else None
 
         def polyak() -> None:
             with th.no_grad():
@@ -253,7 +268,7 @@ class HERUpdateMixin:
                 for q_net in critic_target.q_networks[1:]:
                     next_q = th.minimum(next_q, q_net(x_next))
                 target = td_target(data.rewards, data.dones, discounts, next_q,
-                                   self.target_bounds)
+                                   self.target_bounds, absorbing_gamma)
                 target, cut = map_bounded_target(target, data.rewards, data.dones, discounts,
                                                  getattr(data, "next_value_upper", None))
                 if cut is not None:

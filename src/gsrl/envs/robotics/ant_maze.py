@@ -165,11 +165,14 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
 
     Never terminated (the library's ``continuing_task=True``; the goal does not move when
     reached, ``reset_target=False``); truncated by ``TimeLimit`` (200 training / 500 evaluation
-    steps, see :mod:`gsrl.envs.presets`). With ``end_upside_down=True`` an episode is also
-    truncated (not terminated: the value still bootstraps) at the step that leaves the torso
-    upside down (:func:`torso_up_z` below 0), from which the ant cannot walk again; Gymnasium's
-    own ``Ant`` ends such "unhealthy" episodes (there by torso height, and as a termination).
-    ``info["upside_down"]`` says whether the torso is upside down after every step.
+    steps, see :mod:`gsrl.envs.presets`). ``end_upside_down`` ends an episode at the step that
+    leaves the torso upside down (:func:`torso_up_z` below 0), from which the ant cannot walk
+    again (Gymnasium's own ``Ant`` terminates such "unhealthy" episodes, there by torso
+    height): ``"truncate"`` truncates it (the value bootstraps from the upside-down state),
+    ``"terminate"`` terminates it (also through :meth:`compute_terminated`, which behaviour
+    goals re-ask), for a learner that values a terminal state as absorbing (the config key
+    ``absorbing_terminals``: the reward of that state forever); ``"never"`` (the default) goes
+    on. ``info["upside_down"]`` says whether the torso is upside down after every step.
 
     ## Arguments
 
@@ -183,19 +186,21 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
         (MAP's), Gymnasium's ant has 150.
     :param frame_skip: MuJoCo steps of 0.01 s per env step; :data:`FRAME_SKIP` (Gymnasium's,
         0.05 s); 10 gives MAP's 0.1 s.
-    :param end_upside_down: truncate the episode when the torso turns upside down.
+    :param end_upside_down: ``"never"``, ``"truncate"`` or ``"terminate"`` the episode when
+        the torso turns upside down (see Episode End).
     :param render_mode: ``None``, ``"rgb_array"``, ``"depth_array"`` or ``"human"``.
     :param ant_kwargs: passed to Gymnasium's ``AntEnv`` (e.g. ``width``, ``height``).
     """
 
     GOAL_MODES: ClassVar[tuple[str, ...]] = ("uniform", "far")
     START_MODES: ClassVar[tuple[str, ...]] = ("uniform", "fixed")
+    END_UPSIDE_DOWN: ClassVar[tuple[str, ...]] = ("never", "truncate", "terminate")
 
     def __init__(self, goal_mode: str = "uniform", start_mode: str = "uniform",
                  obstacle: bool = False, distance_threshold: float = 2.5,
                  start_noise: float = 0.5, start_clearance: float = 1.0,
                  motor_gear: float = MOTOR_GEAR, frame_skip: int = FRAME_SKIP,
-                 end_upside_down: bool = False, render_mode: str | None = None,
+                 end_upside_down: str = "never", render_mode: str | None = None,
                  **ant_kwargs: Any) -> None:
         if goal_mode not in self.GOAL_MODES:
             raise ValueError(f"goal_mode must be one of {self.GOAL_MODES}, got {goal_mode!r}")
@@ -210,13 +215,16 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
             raise ValueError(f"motor_gear must be > 0, got {motor_gear}")
         if int(frame_skip) != frame_skip or frame_skip < 1:
             raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip}")
+        if end_upside_down not in self.END_UPSIDE_DOWN:
+            raise ValueError(f"end_upside_down must be one of {self.END_UPSIDE_DOWN}, got "
+                             f"{end_upside_down!r}")
         self.goal_mode = goal_mode
         self.start_mode = start_mode
         self.obstacle = bool(obstacle)
         self.distance_threshold = float(distance_threshold)
         self.start_noise = float(start_noise)
         self.start_clearance = float(start_clearance)
-        self.end_upside_down = bool(end_upside_down)
+        self.end_upside_down = end_upside_down
         self._rects: list[_Rect] = _wall_rectangles() + ([OBSTACLE] if self.obstacle else [])
         self._pending: dict[str, np.ndarray | None] = {"start": None, "goal": None}
         with tempfile.TemporaryDirectory(prefix="gsrl-antmaze-") as tmp:
@@ -332,14 +340,24 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
              ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """One step of the library's ant (reward from :meth:`compute_reward`, radius 2.5).
 
-        :return: ``(obs, reward, terminated=False, truncated, info)``; ``truncated`` only
-            when ``end_upside_down`` and the step left the torso upside down.
+        :return: ``(obs, reward, terminated, truncated, info)``: both ``False`` (the
+            ``TimeLimit`` truncates) but at the step that leaves the torso upside down with
+            ``end_upside_down`` ``"truncate"`` / ``"terminate"``.
         """
         obs, reward, terminated, truncated, info = super().step(action)
-        upside_down = torso_up_z(self.ant_env.data.qpos[3:7]) < 0.0
-        info["upside_down"] = upside_down
-        truncated = bool(truncated) or (self.end_upside_down and upside_down)
+        info["upside_down"] = torso_up_z(self.ant_env.data.qpos[3:7]) < 0.0
+        terminated = bool(terminated) or self.compute_terminated(
+            obs["achieved_goal"], obs["desired_goal"], info)
+        truncated = bool(truncated) or (self.end_upside_down == "truncate"
+                                        and info["upside_down"])
         return obs, float(reward), terminated, truncated, self._with_success(obs, info)
+
+    def compute_terminated(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
+                           info: dict[str, Any]) -> bool:
+        """Never for a goal (a continuing task); with ``end_upside_down="terminate"`` when the
+        step's ``info["upside_down"]``, whatever the goal."""
+        return bool(super().compute_terminated(achieved_goal, desired_goal, info)) or (
+            self.end_upside_down == "terminate" and bool(info.get("upside_down", False)))
 
     def _with_success(self, obs: dict[str, np.ndarray], info: dict[str, Any]
                       ) -> dict[str, Any]:
