@@ -147,8 +147,9 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
         "ant", default=BASE, paper=BASE,
         result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps; with "
                "the anchors' update schedule, reward radius and MAP's motors HER at 0.0 to "
-               "249k, its ant walking slowly; MAP's 0.1 s steps flip it "
-               "(docs/results/antmaze_anchor_schedule)"),
+               "471k, its ant walking up to 2.4 units per episode, then flipping in 36-58% "
+               "of them (2-5% with end_upside_down=terminate and absorbing_terminals); GSRL's "
+               "ant moves only with behaviour_radius (docs/results/antmaze_anchor_schedule)"),
     "generic": RecipeFamily(
         "generic", default=BASE, paper=BASE,
         result="not measured (the paper's updates with the HER benchmark's backbone)"),

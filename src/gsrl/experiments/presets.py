@@ -107,7 +107,7 @@ _ANT_FULL = "5 algos x 10 seeds x 100k steps: about 5-7 h with 2 workers"
 _ANT_NOTE = ("no recipe is known yet under which a method learns AntMaze here: at the recipe's "
              "100k steps HER and GSRL stay at 0.0 (docs/results/antmaze_ufar_partial), and "
              "with the anchors' update schedule, reward radius and MAP's motors HER is at 0.0 "
-             "to 249k (docs/results/antmaze_anchor_schedule)")
+             "to 471k (docs/results/antmaze_anchor_schedule)")
 
 HARD_BUDGET = ("6 algos x 2 envs x 3 seeds x 50k steps = 1.8M env steps: about 2-2.5 h "
                "(measured rates in docs/results/hard_mazes_frontier_vs_her_5seeds)")

@@ -60,7 +60,8 @@ FRAME_SKIP = 5
 """MuJoCo steps of 0.01 s per env step: Gymnasium's 5, so one action lasts 0.05 s. MAP's ant
 (HIRO's: timestep 0.02 s, frame skip 5) holds an action for 0.1 s; with 10 here HER's learnt
 policy turned the ant upside down in 50-75% of its training episodes after 110k steps, where
-with 5 it had flipped in none by 249k (``docs/implementation_details.md``)."""
+with 5 it had flipped in none by 249k (it began to at ~280k, as its gait got faster;
+``docs/implementation_details.md``)."""
 
 OBSTACLE = (7.5, 3.5, 8.5, 4.5)
 """The 1 x 1 block of ``AntMaze-U-Obstacle`` (App. F.1), ``(x0, y0, x1, y1)`` in the paper
