@@ -11,7 +11,7 @@ import yaml
 
 from cli_helpers import gsrl_here
 from gsrl.agent import make_agent
-from gsrl.config import GSRLConfig, TrainConfig, build_config, load_yaml, user_config
+from gsrl.config import ConfigError, GSRLConfig, TrainConfig, build_config, load_yaml, user_config
 from gsrl.envs.presets import make_env, robotics_available
 from gsrl.envs.recipes import BASE, FAMILIES, RECIPE_KEYS
 from gsrl.resolve import is_resolved, resolve_config, unset_keys
@@ -122,6 +122,34 @@ def test_fetchpush_with_nothing_else_is_the_recipe_measured_to_learn() -> None:
     assert obstacle.gradient_steps / obstacle.train_episode_steps == \
         config.gradient_steps / config.train_episode_steps
     assert (obstacle.batch_size, obstacle.learning_rate, obstacle.steps) == (512, 1e-3, 500_000)
+
+
+@pytest.mark.skipif(not robotics_available(), reason="needs the mujoco extra")
+def test_antmaze_runs_the_anchors_schedule_with_absorbing_flips() -> None:
+    """``gsrl train --env AntMaze-U-Far`` runs the anchors' update schedule (one update of 128
+    per env step, Adam 2e-4, gamma 0.99), their reward radius, absorbing terminal states
+    (the env ends an episode where the ant turns upside down) and behaviour goals judged within
+    0.5; the mazes keep the env's radii and SB3's terminal value; without absorbing terminal
+    states the AntMaze agent is refused."""
+
+    config = build_config(None, ["env=AntMaze-U-Far"])
+    assert (config.gradient_steps, config.batch_size, config.learning_rate) == (-1, 128, 2e-4)
+    assert (config.gamma, config.tau, config.action_l2) == (0.99, 0.0033, 0.0)
+    assert (config.reward_radius, config.behaviour_radius, config.absorbing_terminals) == (
+        0.1, 0.5, True)
+    assert (config.steps, config.eval_freq, config.checkpoint_every) == (1_000_000, 50_000,
+                                                                         50_000)
+    paper = build_config(None, ["env=AntMaze-U", "recipe=paper"])
+    assert (paper.gradient_steps, paper.learning_rate, paper.absorbing_terminals) == (50, 5e-4,
+                                                                                      True)
+    maze = build_config(None, ["env=PointMaze-U"])
+    assert (maze.reward_radius, maze.behaviour_radius, maze.absorbing_terminals) == (0.0, 0.0,
+                                                                                     False)
+    for env_id in ("AntMaze-U", "AntMaze-U-Far", "AntMaze-U-Obstacle"):
+        assert make_env(env_id).unwrapped.end_upside_down == "terminate"
+        assert make_env(env_id, evaluation=True).unwrapped.end_upside_down == "terminate"
+    with pytest.raises(ConfigError, match="needs absorbing_terminals=true"):
+        make_agent("AntMaze-U-Far", TrainConfig(algo="her", absorbing_terminals=False))
 
 
 @pytest.mark.skipif(not robotics_available(), reason="needs the mujoco extra")

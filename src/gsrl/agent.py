@@ -317,6 +317,12 @@ def _build(base: gym.Env, config: TrainConfig, goal_low: Sequence[float] | None,
             raise ConfigError(f"reward_radius={config.reward_radius}: the env "
                               f"{type(base.unwrapped).__name__} has no reward_threshold")
         base.unwrapped.reward_threshold = float(config.reward_radius)  # type: ignore[attr-defined]
+    if getattr(base.unwrapped, "end_upside_down", "never") == "terminate" \
+            and not config.absorbing_terminals:
+        raise ConfigError(f"{type(base.unwrapped).__name__} terminates an episode where the "
+                          "ant turns upside down (end_upside_down='terminate'), which needs "
+                          "absorbing_terminals=true (DDPG/TD3): SB3's target values a terminal "
+                          "state at 0, the best value of -1/0 rewards")
     levels = sparse_reward_levels(base)
     if config.value_bound == "map":   # the map's bound on the critic's targets, any method
         assert feed is not None

@@ -250,17 +250,17 @@ class TrainConfig:
         "beyond the paper: share of HER's relabelling goals replaced by the transition's own "
         "target (the env's goal of its episode, which behaviour goals hide from the replay), its "
         "reward recomputed; 0 = SB3's HER")
-    reward_radius: float = key(0.0, ge=0.0, help=
+    reward_radius: float = key(UNSET, ge=0.0, help=
         "radius of the sparse training reward, HER's relabelled rewards included, when it "
         "should differ from the success radius (which evaluation and success keep): MAP and "
         "PIG train AntMaze with 0.1 and judge success within 2.5; 0 = the env's own (needs an "
         "env with a reward_threshold attribute: the built-in mazes and AntMaze)")
-    behaviour_radius: float = key(0.0, ge=0.0, help=
+    behaviour_radius: float = key(UNSET, ge=0.0, help=
         "radius within which a behaviour goal other than the env's target counts as reached "
         "(goal/reached, go-explore, give-up, the selector's labels), ||ag - g|| < radius; 0 = "
         "the env's own success test. AntMaze's map-boundary goals lie inside its 2.5 success "
         "radius of the start, so each was 'reached' at step 1 and GSRL's ant never moved")
-    absorbing_terminals: bool = key(False, help=
+    absorbing_terminals: bool = key(UNSET, help=
         "DDPG/TD3: a terminal next state is absorbing, worth its reward forever (r / (1 - "
         "gamma) for the same goal), not 0, which for -1/0 goal rewards is the best value there "
         "is; for envs that terminate where the agent can never leave (AntMaze's "

@@ -216,6 +216,9 @@ PRESETS: dict[str, EnvPreset] = _build_presets()
 _ANT = "gsrl.envs.robotics.ant_maze:AntMazeUEnv"
 _ANT_DOC = ("Gymnasium-Robotics ant (MuJoCo) in the U-maze, interior [-2,10]^2, success < 2.5; "
             "test (0, 0) -> (0, 8)")
+# an episode ends where the ant turns upside down (it cannot walk again), a terminal state the
+# ant recipe values as absorbing (absorbing_terminals; docs/results/antmaze_anchor_schedule)
+_ANT_KWARGS: dict[str, Any] = {"end_upside_down": "terminate"}
 _ANT_COMMON: dict[str, Any] = {
     "train_episode_steps": TRAIN_EPISODE_STEPS,
     "eval_episode_steps": EVAL_EPISODE_STEPS,
@@ -255,15 +258,16 @@ ROBOTICS_PRESETS: dict[str, EnvPreset] = {
     "AntMaze-U": EnvPreset(
         env_id="AntMaze-U", gym_id="gsrl/AntMaze-U",
         description=f"{_ANT_DOC}; uniform starts and goals in training",
-        kwargs={"goal_mode": "uniform", "start_mode": "uniform"}, **_ANT_COMMON),
+        kwargs={"goal_mode": "uniform", "start_mode": "uniform", **_ANT_KWARGS}, **_ANT_COMMON),
     "AntMaze-U-Far": EnvPreset(
         env_id="AntMaze-U-Far", gym_id="gsrl/AntMaze-U-Far",
         description=f"{_ANT_DOC}; trains on the test task",
-        kwargs={"goal_mode": "far", "start_mode": "fixed"}, **_ANT_COMMON),
+        kwargs={"goal_mode": "far", "start_mode": "fixed", **_ANT_KWARGS}, **_ANT_COMMON),
     "AntMaze-U-Obstacle": EnvPreset(
         env_id="AntMaze-U-Obstacle", gym_id="gsrl/AntMaze-U-Obstacle",
         description=f"{_ANT_DOC}; a 1x1 block in the connecting corridor; uniform training",
-        kwargs={"goal_mode": "uniform", "start_mode": "uniform", "obstacle": True},
+        kwargs={"goal_mode": "uniform", "start_mode": "uniform", "obstacle": True,
+                **_ANT_KWARGS},
         **_ANT_COMMON),
     "FetchPush": EnvPreset(
         env_id="FetchPush", gym_id="gsrl/FetchPush",

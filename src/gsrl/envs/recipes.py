@@ -47,8 +47,12 @@ PLAIN_BACKBONE: Mapping[str, Any] = MappingProxyType({
     "normalize": False, "target_clip": False, "action_l2": 0.0})
 """SB3's plain DDPG: raw inputs, no TD-target clipping, no action penalty."""
 
+GOAL_JUDGING: Mapping[str, Any] = MappingProxyType({
+    "reward_radius": 0.0, "behaviour_radius": 0.0, "absorbing_terminals": False})
+"""The env's own reward radius and success test, and SB3's terminal value (0)."""
+
 BASE: Mapping[str, Any] = MappingProxyType({
-    **PAPER_UPDATES, **HER_BACKBONE,
+    **PAPER_UPDATES, **HER_BACKBONE, **GOAL_JUDGING,
     "steps": 100_000, "eval_freq": 5000, "checkpoint_every": 10_000,
 })
 """Every recipe key's value where a recipe does not set it (and for an env without a recipe
@@ -126,6 +130,34 @@ _FETCH_OBSTACLE = {
     "gradient_steps": 20,
 }
 
+# AntMaze with the update schedule of MAP's and PIG's AntMaze scripts (one update of batch 128
+# per env step, Adam 2e-4, gamma 0.99, polyak 0.99 every 3 updates, no action L2) and their
+# reward radius (0.1, success within 2.5), on the HER benchmark's normaliser and clipping.
+# The env's AntMaze presets terminate an episode where the ant turns upside down, valued as
+# absorbing (docs/results/antmaze_anchor_schedule); GSRL's behaviour goals are judged within
+# 0.5 (about one map cell), since the 2.5 success radius holds a motionless ant's whole map.
+_ANT = {
+    "gradient_steps": -1,        # one per env step of the episode (200 per full episode)
+    "batch_size": 128,
+    "learning_rate": 2e-4,
+    "tau": 0.0033,               # ~ polyak 0.99 every 3 updates, after every update
+    "target_update": "step",
+    "random_action_prob": 0.2,
+    "action_noise": 0.2,
+    "gamma": 0.99,
+    "normalize": True, "target_clip": True, "action_l2": 0.0,
+    "reward_radius": 0.1,
+    "behaviour_radius": 0.5,
+    "absorbing_terminals": True,
+    "steps": 1_000_000,
+    "eval_freq": 50_000,
+    "checkpoint_every": 50_000,
+}
+
+# The paper's F.3 updates; the env still ends an episode where the ant turns upside down, so
+# the terminal value stays absorbing.
+_ANT_PAPER = {**BASE, "absorbing_terminals": True}
+
 FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
     "maze": RecipeFamily(
         "maze", default=_MAZE, paper=_MAZE,
@@ -144,12 +176,12 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
                "(seed 0 each); GSRL moves the cube in 24% of its episodes, HER in 1.5% "
                "(docs/results/fetchpush_obstacle)"),
     "ant": RecipeFamily(
-        "ant", default=BASE, paper=BASE,
-        result="no recipe measured to learn yet: HER and GSRL at 0.0 after 70k steps; with "
-               "the anchors' update schedule, reward radius and MAP's motors HER at 0.0 to "
-               "471k, its ant walking up to 2.4 units per episode, then flipping in 36-58% "
-               "of them (2-5% with end_upside_down=terminate and absorbing_terminals); GSRL's "
-               "ant moves only with behaviour_radius (docs/results/antmaze_anchor_schedule)"),
+        "ant", default=_ANT, paper=_ANT_PAPER,
+        result="not measured to learn yet (0.0 at every evaluation): HER's ant walked up to "
+               "2.4 units per episode by 275k, then flipped in 36-58% of them, 2-5% once "
+               "they end there as absorbing; GSRL's moves only with behaviour_radius "
+               "(docs/results/antmaze_anchor_schedule); the paper recipe: nothing moves at "
+               "70k (docs/results/antmaze_ufar_partial)"),
     "generic": RecipeFamily(
         "generic", default=BASE, paper=BASE,
         result="not measured (the paper's updates with the HER benchmark's backbone)"),

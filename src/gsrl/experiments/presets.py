@@ -101,13 +101,16 @@ _FETCH_OBSTACLE_NOTE = ("its own recipe (FetchPush's with 100-step episodes: the
                         "wall takes 43-71 steps) is not measured to learn: HER and GSRL stayed "
                         "at 0.0 for its 500k steps (seed 0 each; GSRL pushed the cube past the "
                         "wall's end in 377 episodes, HER in 12; docs/results/fetchpush_obstacle)")
-_ANT_BUDGET = ("5 algos x 2 seeds x the recipe's 100k steps = 1M env steps: about 1-1.5 h with 2 "
-               "workers (estimated from the measured AntMaze rates)")
-_ANT_FULL = "5 algos x 10 seeds x 100k steps: about 5-7 h with 2 workers"
-_ANT_NOTE = ("no recipe is known yet under which a method learns AntMaze here: at the recipe's "
-             "100k steps HER and GSRL stay at 0.0 (docs/results/antmaze_ufar_partial), and "
-             "with the anchors' update schedule, reward radius and MAP's motors HER is at 0.0 "
-             "to 471k (docs/results/antmaze_anchor_schedule)")
+# AntMaze's recipe: 1M steps of one update each; 45-72 env steps/s per run measured with two to
+# four runs on 2 cores (docs/results/antmaze_anchor_schedule)
+_ANT_BUDGET = ("5 algos x 2 seeds x the recipe's 1M steps = 10M env steps: about 20-30 h with 2 "
+               "workers (45-72 env steps/s per run measured); checkpointed every 50k, so "
+               "re-running the command resumes it")
+_ANT_FULL = "5 algos x 10 seeds x 1M steps: about 4-6.5 days with 2 workers"
+_ANT_NOTE = ("no recipe is known yet under which a method learns AntMaze here (every "
+             "evaluation 0.0): on the recipe HER's ant walked up to 2.4 units per episode by "
+             "275k steps, the way is about 24 (docs/results/antmaze_anchor_schedule); under "
+             "the paper's settings nothing moved at 70k (docs/results/antmaze_ufar_partial)")
 
 HARD_BUDGET = ("6 algos x 2 envs x 3 seeds x 50k steps = 1.8M env steps: about 2-2.5 h "
                "(measured rates in docs/results/hard_mazes_frontier_vs_her_5seeds)")
