@@ -178,7 +178,7 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
     "ant": RecipeFamily(
         "ant", default=_ANT, paper=_ANT_PAPER,
         result="not measured to learn yet (0.0 at every evaluation): HER's ant walked up to "
-               "2.4 units per episode by 275k, then flipped in 36-58% of them, 2-5% once "
+               "2.4 units per episode by 275k, then flipped in 36-58% of them, 2-21% once "
                "they end there as absorbing; GSRL's moves only with behaviour_radius "
                "(docs/results/antmaze_anchor_schedule); the paper recipe: nothing moves at "
                "70k (docs/results/antmaze_ufar_partial)"),
