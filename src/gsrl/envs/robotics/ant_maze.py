@@ -69,7 +69,6 @@ frame: the middle of the U's connecting corridor ``x in [6, 10], y in [2, 6]``, 
 either side (the ant's legs span about 1.6)."""
 
 
-
 def torso_up_z(quaternion: np.ndarray) -> float:
     """The world-z component of the torso's up axis for its orientation quaternion
     ``(w, x, y, z)`` (MuJoCo's order): ``1 - 2 (x^2 + y^2)``; below 0 the ant is upside down."""
@@ -172,8 +171,9 @@ class AntMazeUEnv(GoalRewardMixin, AntMazeEnv):
     height): ``"truncate"`` truncates it (the value bootstraps from the upside-down state),
     ``"terminate"`` terminates it (also through :meth:`compute_terminated`, which behaviour
     goals re-ask), for a learner that values a terminal state as absorbing (the config key
-    ``absorbing_terminals``: the reward of that state forever); ``"never"`` (the default) goes
-    on. ``info["upside_down"]`` says whether the torso is upside down after every step.
+    ``absorbing_terminals``: the reward of that state forever, which the ant recipe sets);
+    ``"never"`` (the class's default) goes on. The ``AntMaze-*`` presets pass ``"terminate"``.
+    ``info["upside_down"]`` says whether the torso is upside down after every step.
 
     ## Arguments
 
