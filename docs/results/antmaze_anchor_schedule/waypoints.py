@@ -1,0 +1,119 @@
+"""Does a run's ant reach AntMaze-U's far goal when it is given waypoints round the wall? The
+policy of a run's newest checkpoint on the evaluation task, with and without them.
+
+    python docs/results/antmaze_anchor_schedule/waypoints.py RUN_DIR [--episodes 10] [--switch 1.0]
+
+The evaluation env of the run's config (start ``(0, 0)``, goal ``(0, 8)``, 500 steps, success
+within 2.5 at the last step), the checkpoint's actor and input normaliser, deterministic actions.
+"Alone": the policy is given the real goal every step, as the run's evaluations do. "Waypoints":
+it is given the corridors' centres ``(4, 0), (8, 0), (8, 4), (8, 8), (4, 8)`` one after the other,
+each until the ant is within ``--switch`` of it, then the real goal. The waypoints are ours,
+not any method's planner: they say whether the policy's walking would carry it round the U if
+something told it the way. "The map's waypoints, patience P": GSRL's test-time planner
+(``gsrl.eval_waypoints``, :class:`gsrl.sb3.wrappers.WaypointWrapper`) on the checkpoint's
+transition graph (GSRL's map, or HER's passive one), ``gsrl.waypoint_hops`` hops apart, each
+given up after P steps without reaching it (``gsrl.eval_waypoint_patience``; 0 = never).
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+from pathlib import Path
+
+import numpy as np
+
+from gsrl.config import apply_overrides
+from gsrl.envs.presets import make_env
+from gsrl.envs.robotics.ant_maze import FAR_GOAL
+from gsrl.evaluate import load_run_config
+from gsrl.resolve import resolve_config
+from gsrl.sb3.checkpoint import load_checkpoint, restore_model
+from gsrl.sb3.normalize import find_normaliser, set_normaliser_state
+from gsrl.sb3.wrappers import WaypointWrapper
+from gsrl.train import build_agent, episode_length
+from gsrl.video import run_graph_feed
+
+ROUTE = ((4.0, 0.0), (8.0, 0.0), (8.0, 4.0), (8.0, 8.0), (4.0, 8.0))
+NORMALISER_KEYS = ("observation.mean", "observation.var", "observation.count",
+                   "goal.mean", "goal.var", "goal.count")
+
+
+def load_policy(run: str):
+    """The run's agent (one-episode buffer) with the newest checkpoint's networks and input
+    normaliser statistics; returns (checkpoint name, config, model, normaliser or None)."""
+    config = resolve_config(load_run_config(run))
+    agent = build_agent(apply_overrides(config, {"buffer_size": config.eval_episode_steps + 1}))
+    path = Path(sorted(glob.glob(f"{run}/checkpoints/step_*"))[-1])
+    ckpt = load_checkpoint(path)
+    restore_model(agent.model, ckpt.state["model"], ckpt.tensors["model"])
+    norm = find_normaliser(agent.env)
+    if norm is not None:
+        refs = dict(ckpt.state["episode"]["__dict__"])["normaliser"]["__dict__"]
+        stats = {name: np.asarray(ckpt.arrays[ref["__nd__"]]) for name, ref in refs}
+        assert set(stats) == set(NORMALISER_KEYS), sorted(stats)
+        set_normaliser_state(norm, stats)
+        norm.training = False
+    return path.name, config, agent.model, norm
+
+
+def play(config, model, norm, seed: int, route: tuple[tuple[float, float], ...],
+         switch: float, planner=None) -> tuple[bool, float, int]:
+    """One evaluation episode; returns (success, final distance to the goal, waypoints passed).
+    ``planner``: an env wrapper that gives the waypoints instead of ``route``."""
+    env = make_env(config.env, evaluation=True, **episode_length(config, evaluation=True))
+    if planner is not None:
+        env = planner(env)
+    obs, _ = env.reset(seed=seed)
+    goal = np.asarray(FAR_GOAL, dtype=np.float64)
+    todo = [np.array(w) for w in route]
+    passed, info, done = 0, {}, False
+    while not done:
+        while todo and np.linalg.norm(obs["achieved_goal"] - todo[0]) < switch:
+            todo.pop(0)
+            passed += 1
+        given = {k: v[None] for k, v in obs.items()}
+        if planner is None:
+            given["desired_goal"] = (todo[0] if todo else goal)[None].astype(np.float32)
+        if norm is not None:
+            given = norm.normalize_obs(given)
+        action, _ = model.predict(given, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action[0])
+        done = terminated or truncated
+    env.close()
+    distance = float(np.linalg.norm(obs["achieved_goal"] - goal))
+    return bool(info.get("is_success", False)), distance, passed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("run")
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--switch", type=float, default=1.0)
+    parser.add_argument("--patience", type=int, nargs="*", default=[25, 100, 0])
+    parser.add_argument("--hops", type=int, nargs="*", default=[],
+                        help="waypoint spacings to try (default: the run's gsrl.waypoint_hops)")
+    args = parser.parse_args()
+    name, config, model, norm = load_policy(args.run)
+    feed = run_graph_feed(args.run)
+    spacings = args.hops or [config.gsrl.waypoint_hops or 8]
+    print(f"{Path(args.run).name} ({name}), {args.episodes} episodes, switch {args.switch}, "
+          f"map of {len(feed.graph)} nodes")
+    print("| given | success | final distance to the goal (mean) | hand waypoints passed (mean) |")
+    print("| --- | --- | --- | --- |")
+    rows = [("the goal alone", (), None),
+            ("hand waypoints round the wall", ROUTE, None)]
+    rows += [(f"the map's waypoints, {h} hops apart, patience {p}", (),
+              lambda env, h=h, p=p: WaypointWrapper(env, feed, h, relabel_reward=False,
+                                                    patience=p))
+             for h in spacings for p in args.patience]
+    for label, route, planner in rows:
+        out = [play(config, model, norm, 1000 + e, route, args.switch, planner)
+               for e in range(args.episodes)]
+        passed = f"{np.mean([o[2] for o in out]):.1f}" if route else ""
+        print(f"| {label} | {np.mean([o[0] for o in out]):.1f} | "
+              f"{np.mean([o[1] for o in out]):.2f} | {passed} |")
+
+
+if __name__ == "__main__":
+    main()
