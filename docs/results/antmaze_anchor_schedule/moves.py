@@ -15,21 +15,32 @@ from __future__ import annotations
 import argparse
 import glob
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 
-def episodes(run: str) -> tuple[str, list[tuple[int, int]], np.ndarray, np.ndarray]:
+def newest_replay(run: str) -> tuple[str, Any]:
+    """The newest checkpoint's name and its arrays (``arrays.npz``, loaded lazily)."""
     ck = sorted(glob.glob(f"{run}/checkpoints/step_*"))[-1]
-    z = np.load(f"{ck}/arrays.npz")
+    return Path(ck).name, np.load(f"{ck}/arrays.npz")
+
+
+def spans(z: Any) -> list[tuple[int, int]]:
+    """``(first row, length)`` of every stored episode, from the buffer's own episode index."""
+    start, length = z["buffer.ep_start"][:, 0], z["buffer.ep_length"][:, 0]
+    out, t = [], 0
+    while t < len(start) and length[t] > 0:
+        out.append((int(start[t]), int(length[t])))
+        t = int(start[t] + length[t])
+    return out
+
+
+def episodes(run: str) -> tuple[str, list[tuple[int, int]], np.ndarray, np.ndarray]:
+    ck, z = newest_replay(run)
     obs = z["buffer.next_observations.observation"][:, 0]
     ag = z["buffer.next_observations.achieved_goal"][:, 0]
-    start, length = z["buffer.ep_start"][:, 0], z["buffer.ep_length"][:, 0]
-    spans, t = [], 0
-    while t < len(start) and length[t] > 0:
-        spans.append((int(start[t]), int(length[t])))
-        t = int(start[t] + length[t])
-    return Path(ck).name, spans, obs, ag
+    return ck, spans(z), obs, ag
 
 
 def main() -> None:

@@ -16,11 +16,14 @@ The evaluation's far task, ``(0, 0)`` to ``(0, 8)``, is a way of about 17.
 from __future__ import annotations
 
 import argparse
-import glob
 import itertools
+import sys
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from moves import newest_replay, spans
 
 RADIUS = 2.5
 BINS = (0.0, 2.5, 5.0, 7.5, 10.0, 15.0, 25.0)
@@ -43,42 +46,29 @@ def _crosses_wall(p: np.ndarray, q: np.ndarray) -> bool:
 
 
 def way(p: np.ndarray, q: np.ndarray) -> float:
-    """Shortest path length from p to q that does not enter the inner wall."""
-    nodes = [np.asarray(p, float), np.asarray(q, float), *map(np.array, CORNERS)]
-    best = {0: 0.0}
-    todo = {0}
-    done: set[int] = set()
-    while todo:
-        i = min(todo, key=best.__getitem__)
-        todo.discard(i)
-        done.add(i)
-        for j in range(len(nodes)):
-            if j in done or _crosses_wall(nodes[i], nodes[j]):
-                continue
-            d = best[i] + float(np.linalg.norm(nodes[j] - nodes[i]))
-            if d < best.get(j, np.inf):
-                best[j] = d
-                todo.add(j)
-    return best.get(1, np.inf)
+    """Shortest path length from p to q that does not enter the inner wall: straight, else
+    through one or both of its corners (the U has no other way round)."""
+    p, q = np.asarray(p, float), np.asarray(q, float)
+    c1, c2 = map(np.array, CORNERS)
+    best = np.inf
+    for path in ((p, q), (p, c1, q), (p, c2, q), (p, c1, c2, q), (p, c2, c1, q)):
+        legs = list(itertools.pairwise(path))
+        if not any(_crosses_wall(a, b) for a, b in legs):
+            best = min(best, sum(float(np.linalg.norm(b - a)) for a, b in legs))
+    return best
 
 
 def episodes(run: str) -> tuple[str, np.ndarray]:
     """The newest checkpoint's name and one row per episode: (end step, length of the way from
-    start to goal, success, largest distance from the start)."""
-    ck = sorted(glob.glob(f"{run}/checkpoints/step_*"))[-1]
-    z = np.load(f"{ck}/arrays.npz")
+    start to goal, success)."""
+    ck, z = newest_replay(run)
     ag_next = z["buffer.next_observations.achieved_goal"][:, 0]
     ag = z["buffer.observations.achieved_goal"][:, 0]
     goal = z["buffer.observations.desired_goal"][:, 0]
-    start, length = z["buffer.ep_start"][:, 0], z["buffer.ep_length"][:, 0]
-    rows, t = [], 0
-    while t < len(start) and length[t] > 0:
-        s, n = int(start[t]), int(length[t])
-        rows.append((s + n, way(ag[s], goal[s]),
-                     float(np.linalg.norm(ag_next[s + n - 1] - goal[s]) < RADIUS),
-                     float(np.linalg.norm(ag_next[s:s + n] - ag[s], axis=1).max())))
-        t = s + n
-    return Path(ck).name, np.array(rows)
+    rows = [(s + n, way(ag[s], goal[s]),
+             float(np.linalg.norm(ag_next[s + n - 1] - goal[s]) < RADIUS))
+            for s, n in spans(z)]
+    return ck, np.array(rows)
 
 
 def main() -> None:

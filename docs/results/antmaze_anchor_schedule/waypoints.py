@@ -18,25 +18,22 @@ given up after P steps without reaching it (``gsrl.eval_waypoint_patience``; 0 =
 from __future__ import annotations
 
 import argparse
-import glob
 from pathlib import Path
 
 import numpy as np
 
-from gsrl.config import apply_overrides
+from gsrl.config import GSRL_DEFAULTS, apply_overrides
 from gsrl.envs.presets import make_env
 from gsrl.envs.robotics.ant_maze import FAR_GOAL
 from gsrl.evaluate import load_run_config
 from gsrl.resolve import resolve_config
-from gsrl.sb3.checkpoint import load_checkpoint, restore_model
+from gsrl.sb3.checkpoint import find_checkpoint, restore_model
 from gsrl.sb3.normalize import find_normaliser, set_normaliser_state
 from gsrl.sb3.wrappers import WaypointWrapper
 from gsrl.train import build_agent, episode_length
 from gsrl.video import run_graph_feed
 
 ROUTE = ((4.0, 0.0), (8.0, 0.0), (8.0, 4.0), (8.0, 8.0), (4.0, 8.0))
-NORMALISER_KEYS = ("observation.mean", "observation.var", "observation.count",
-                   "goal.mean", "goal.var", "goal.count")
 
 
 def load_policy(run: str):
@@ -44,17 +41,15 @@ def load_policy(run: str):
     normaliser statistics; returns (checkpoint name, config, model, normaliser or None)."""
     config = resolve_config(load_run_config(run))
     agent = build_agent(apply_overrides(config, {"buffer_size": config.eval_episode_steps + 1}))
-    path = Path(sorted(glob.glob(f"{run}/checkpoints/step_*"))[-1])
-    ckpt = load_checkpoint(path)
+    ckpt = find_checkpoint(Path(run))
     restore_model(agent.model, ckpt.state["model"], ckpt.tensors["model"])
     norm = find_normaliser(agent.env)
     if norm is not None:
         refs = dict(ckpt.state["episode"]["__dict__"])["normaliser"]["__dict__"]
         stats = {name: np.asarray(ckpt.arrays[ref["__nd__"]]) for name, ref in refs}
-        assert set(stats) == set(NORMALISER_KEYS), sorted(stats)
         set_normaliser_state(norm, stats)
         norm.training = False
-    return path.name, config, agent.model, norm
+    return ckpt.path.name, config, agent.model, norm
 
 
 def play(config, model, norm, seed: int, route: tuple[tuple[float, float], ...],
@@ -96,7 +91,7 @@ def main() -> None:
     args = parser.parse_args()
     name, config, model, norm = load_policy(args.run)
     feed = run_graph_feed(args.run)
-    spacings = args.hops or [config.gsrl.waypoint_hops or 8]
+    spacings = args.hops or [config.gsrl.waypoint_hops or GSRL_DEFAULTS["waypoint_hops"]]
     print(f"{Path(args.run).name} ({name}), {args.episodes} episodes, switch {args.switch}, "
           f"map of {len(feed.graph)} nodes")
     print("| given | success | final distance to the goal (mean) | hand waypoints passed (mean) |")
