@@ -27,10 +27,21 @@ def newest_replay(run: str) -> tuple[str, Any]:
 
 
 def spans(z: Any) -> list[tuple[int, int]]:
-    """``(first row, length)`` of every stored episode, from the buffer's own episode index."""
+    """``(first row, length)`` of every stored episode, from the buffer's own episode index.
+    Once the buffer is full its first rows hold the newest episode's tail and SB3 has zeroed
+    the length of the episode it overwrote; the episodes are then those after it, oldest
+    first (a row's index is its env step no longer)."""
     start, length = z["buffer.ep_start"][:, 0], z["buffer.ep_length"][:, 0]
-    out, t = [], 0
-    while t < len(start) and length[t] > 0:
+    size, out, t = len(start), [], 0
+    while t < size:
+        if length[t] == 0:                          # not written, or partly overwritten
+            ahead = np.flatnonzero(length[t:])
+            if not len(ahead):
+                break
+            t += int(ahead[0])
+        if start[t] + length[t] > size:             # the newest episode, wrapped round
+            t = size if start[t] == t else int(start[t] + length[t] - size)
+            continue
         out.append((int(start[t]), int(length[t])))
         t = int(start[t] + length[t])
     return out
