@@ -242,6 +242,10 @@ class TrainConfig:
     action_l2: float | None = key(None, ge=0.0, help=
         "weight of the L2 penalty on the actor's (scaled) actions in DDPG/TD3's actor loss (HER "
         "benchmark: 1.0; 0 = off); empty = the env's recipe, as for normalize")
+    action_preact_l2: float = key(0.0, ge=0.0, help=
+        "beyond the paper and HER: weight of an L2 penalty on the actor's pre-tanh outputs in "
+        "DDPG/TD3's actor loss, which keeps the actor out of tanh saturation, where its "
+        "gradient vanishes (rlkit's policy_pre_activation_weight); 0 = off")
     n_sampled_goal: int = key(4, ge=1, help=
         "HER virtual goals per real transition (4 -> relabel probability 0.8, F.3)")
     goal_selection_strategy: Literal["future", "final", "episode"] = key("future", help=

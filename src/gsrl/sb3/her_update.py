@@ -24,6 +24,12 @@ Ghosh et al. 2019), kept where the critic prefers the stored action to the actor
 ``imitation_filter="q"`` (Nair et al. 2018's Q-filter; :func:`imitation_term`);
 ``train/imitation_kept`` logs the share of relabelled rows imitated.
 
+and, with ``action_preact_l2`` > 0 (beyond the paper and HER), an L2 penalty on the actor's
+pre-tanh outputs ``u`` (``pi = tanh(u)``): ``L_pi += action_preact_l2 * mean(u^2)``
+(:func:`preact_penalty`; rlkit's ``policy_pre_activation_weight``). HER's penalty on ``pi``
+has no gradient where ``tanh`` saturates; this one has, so an actor whose outputs sit at
+``+-1`` whatever the state and goal is pulled back into the range where ``Q`` can steer it.
+
 and, as an option, the HER code's schedule of the target networks: ``target_update="phase"``
 moves them once, after the phase's last gradient step (its ``update_target_net()`` after
 ``n_batches`` calls of ``train()``), instead of after every gradient step (SB3, the default).
@@ -96,6 +102,20 @@ def map_bounded_target(target: th.Tensor, rewards: th.Tensor, dones: th.Tensor,
     bound = th.where(th.isinf(next_upper), next_upper,
                      rewards + (1 - dones) * discounts * next_upper)
     return th.minimum(target, bound), target > bound
+
+
+def actor_outputs(mu: th.nn.Module, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor | None]:
+    """The actor's actions and, when its last layer is a ``Tanh`` (SB3's DDPG/TD3 actor), the
+    pre-activations under it: ``(tanh(u), u)``; ``(mu(obs), None)`` otherwise."""
+    if isinstance(mu, th.nn.Sequential) and len(mu) > 1 and isinstance(mu[-1], th.nn.Tanh):
+        u = mu[:-1](obs)
+        return th.tanh(u), u
+    return mu(obs), None
+
+
+def preact_penalty(preact: th.Tensor, weight: float) -> th.Tensor:
+    """``weight * mean(u^2)`` over the batch and the action dimensions."""
+    return weight * preact.pow(2).mean()
 
 
 def actor_objective(q: th.Tensor, actions: th.Tensor, action_l2: float) -> th.Tensor:
@@ -171,6 +191,7 @@ class HERUpdateMixin:
 
     :param target_bounds: ``(lo, hi)`` the TD target is clipped to; ``None``: no clipping
     :param action_l2: weight of the actor's action L2 penalty; 0: none
+    :param action_preact_l2: weight of the penalty on the actor's pre-tanh outputs; 0: none
     :param target_update: ``"step"``: Polyak-average the target networks after every actor
         update (SB3); ``"phase"``: once per ``train()`` call, after its last gradient step (the
         HER code's ``update_target_net()`` once per cycle)
@@ -182,7 +203,8 @@ class HERUpdateMixin:
     """
 
     def __init__(self, *args: Any, target_bounds: tuple[float, float] | None = None,
-                 action_l2: float = 0.0, target_update: str = "step",
+                 action_l2: float = 0.0, action_preact_l2: float = 0.0,
+                 target_update: str = "step",
                  imitation: float = 0.0, imitation_filter: str = "q",
                  absorbing_terminals: bool = False, **kwargs: Any):
         if target_update not in ("step", "phase"):
@@ -196,6 +218,9 @@ class HERUpdateMixin:
         self.target_bounds = None if target_bounds is None else (
             float(target_bounds[0]), float(target_bounds[1]))
         self.action_l2 = float(action_l2)
+        if not action_preact_l2 >= 0.0:
+            raise ValueError(f"action_preact_l2={action_preact_l2}: a weight >= 0")
+        self.action_preact_l2 = float(action_preact_l2)
         self.target_update = target_update
         self.absorbing_terminals = bool(absorbing_terminals)
         super().__init__(*args, **kwargs)
@@ -204,9 +229,11 @@ class HERUpdateMixin:
         policy: Any = self.policy  # type: ignore[attr-defined]
         if not _flatten_once(policy):   # e.g. a learned features extractor: SB3's loop
             if self.target_bounds is not None or self.action_l2 > 0 \
+                    or self.action_preact_l2 > 0 \
                     or self.target_update != "step" or self.absorbing_terminals \
                     or getattr(self.replay_buffer, "value_bound", None) is not None:  # type: ignore[attr-defined]
-                raise ValueError("target clipping, action_l2, target_update=phase, "
+                raise ValueError("target clipping, action_l2, action_preact_l2, "
+                                 "target_update=phase, "
                                  "absorbing_terminals and value_bound=map need "
                                  "parameter-free features extractors "
                                  "(SB3's CombinedExtractor)")
@@ -282,9 +309,17 @@ class HERUpdateMixin:
             critic_losses.append(critic_loss.detach())
 
             if self._n_updates % delay == 0:  # type: ignore[attr-defined]
-                pi = actor.mu(obs)
+                if self.action_preact_l2 > 0:
+                    pi, preact = actor_outputs(actor.mu, obs)
+                    if preact is None:
+                        raise ValueError("action_preact_l2 needs an actor whose last layer is "
+                                         "a Tanh (SB3's DDPG/TD3 actor)")
+                else:
+                    pi, preact = actor.mu(obs), None
                 q_pi = critic.q_networks[0](th.cat([obs, pi], dim=1))
                 actor_loss = actor_objective(q_pi, pi, self.action_l2)
+                if preact is not None:
+                    actor_loss = actor_loss + preact_penalty(preact, self.action_preact_l2)
                 if self.imitation > 0:
                     relabelled = getattr(data, "relabelled", None)
                     if relabelled is None:
