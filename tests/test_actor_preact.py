@@ -1,0 +1,50 @@
+"""``action_preact_l2``: the L2 penalty on the DDPG actor's pre-tanh outputs."""
+
+from __future__ import annotations
+
+import pytest
+import torch as th
+
+from gsrl.config import TrainConfig, apply_overrides
+from gsrl.sb3.her_update import actor_outputs, preact_penalty
+from gsrl.train import build_agent
+
+
+def _model(weight: float):  # type: ignore[no-untyped-def]
+    config = apply_overrides(TrainConfig(), {
+        "algo": "her", "learning_starts": 200, "batch_size": 32, "net_arch": [32, 32],
+        "gradient_steps": 2, "progress_bar": False, "threads": 1, "normalize": False,
+        "target_clip": False, "action_l2": 0.0, "action_preact_l2": weight,
+        "learning_rate": 0.01, "seed": 0}).validate()
+    return build_agent(config).model
+
+
+def test_the_penalty_is_the_mean_square_of_the_pre_activations() -> None:
+    u = th.tensor([[1.0, -2.0], [3.0, 0.0]])
+    assert float(preact_penalty(u, 0.5)) == pytest.approx(0.5 * (1 + 4 + 9 + 0) / 4)
+    mu = th.nn.Sequential(th.nn.Linear(3, 2), th.nn.Tanh())
+    x = th.randn(5, 3)
+    pi, pre = actor_outputs(mu, x)
+    assert pre is not None
+    th.testing.assert_close(pi, mu(x))
+    th.testing.assert_close(pre, mu[0](x))
+    assert actor_outputs(th.nn.Sequential(th.nn.Linear(3, 2)), x)[1] is None
+
+
+def test_a_saturated_actor_recovers_only_with_the_penalty() -> None:
+    """An actor whose last layer's bias is 20 outputs +1 in every state (tanh saturated, no
+    gradient through it). 50 gradient steps (Adam 0.01) leave its pre-activations at ~20
+    without the penalty and bring them below 5 with weight 1."""
+    out = {}
+    for weight in (0.0, 1.0):
+        model = _model(weight)
+        model.learn(400)
+        with th.no_grad():
+            model.actor.mu[-2].bias.fill_(20.0)
+        batch = model.replay_buffer.sample(256, env=None).observations
+        x = model.critic.extract_features(batch, model.critic.features_extractor)
+        model.train(50, 32)
+        with th.no_grad():
+            out[weight] = float(model.actor.mu[:-1](x).abs().mean())
+    assert out[0.0] > 15.0
+    assert out[1.0] < 5.0
