@@ -266,7 +266,7 @@ def test_value_query_sees_what_the_critic_sees_in_a_gradient_step() -> None:
 
 
 def test_values_of_01_reward_envs_are_converted_to_the_step_cost_convention() -> None:
-    model = _agent(normalize=False).model
+    model = _agent(normalize=False, gamma=0.98).model
     rng = np.random.default_rng(1)
     obs = rng.uniform(0, 15, (5, 2)).astype(np.float32)
     goals = rng.uniform(0, 15, (5, 2)).astype(np.float32)

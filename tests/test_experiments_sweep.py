@@ -255,7 +255,7 @@ def test_a_checkpointed_run_of_another_configuration_stops_the_sweep_and_is_kept
     (run / "checkpoints" / "step_0000000400").mkdir(parents=True)
     backend.jobs.clear()
     with pytest.raises(ConfigError, match=r"unfinished run\(s\).*checkpoint of a different "
-                                          r"configuration.*gamma: 0.98 -> 0.9"):
+                                          r"configuration.*gamma: 0.995 -> 0.9"):
         _compare(out, algos=("her",), seeds=1, sets=["gamma=0.9"])
     assert backend.jobs == [] and (run / "checkpoints" / "step_0000000400").is_dir()
     _compare(out, algos=("her",), seeds=1)            # the recorded configuration resumes it

@@ -195,7 +195,7 @@ def maze_preset(family: str, name: str, layout: MazeLayout, far: bool,
         discrete_actions=True,
         max_step=1.0,
         exact_cells=True,
-        recipe="maze",
+        recipe="grid",
         **extra,
     )
 

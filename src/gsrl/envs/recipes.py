@@ -92,8 +92,15 @@ class RecipeFamily:
                 raise ValueError(f"recipe {self.name}: not recipe keys: {sorted(unknown)}")
 
 
+# The mazes: the paper's updates on SB3's plain DDPG (DQN for the grid mazes), raw inputs
+# (docs/results/backbone_ufar). The point mazes' default discounts at 0.995 = 1 - 1/200, the
+# training episode's length, where the HER benchmark's 0.98 is 1 - 1/50 for its 50-step Fetch
+# episodes: on the far-goal point mazes it is HER's best backbone and GSRL's policy alone
+# follows the route sooner (docs/results/maze_backbone, "The discount"). The grid mazes'
+# (DQN) discount has not been measured and stays 0.98.
 _MAZE = {**PAPER_UPDATES, **PLAIN_BACKBONE,
          "steps": 100_000, "eval_freq": 5000, "checkpoint_every": 10_000}
+_POINT_MAZE = {**_MAZE, "gamma": 0.995}
 
 # FetchPush with the HER code's settings at two MPI workers' sample throughput, in one process
 # (docs/results/fetchpush_her_recipe_500k, docs/results/fetchpush_gsrl_vs_her_500k,
@@ -160,9 +167,11 @@ _ANT_PAPER = {**BASE, "absorbing_terminals": True}
 
 FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
     "maze": RecipeFamily(
-        "maze", default=_MAZE, paper=_MAZE,
-        result="GSRL 0.9 on PointMaze-U at 5k-10k steps with planning, 20k with the policy "
-               "alone (docs/results/deep_route_pointmazes_5seeds/make_train)"),
+        "maze", default=_POINT_MAZE, paper=_MAZE,
+        result="RESULT"),
+    "grid": RecipeFamily(
+        "grid", default=_MAZE, paper=_MAZE,
+        result="not measured (the point mazes' recipe at gamma 0.98, on DQN)"),
     "fetch": RecipeFamily(
         "fetch", default=_FETCH,
         paper=_FETCH_PAPER,
