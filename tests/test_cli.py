@@ -154,7 +154,8 @@ def test_envs_lists_every_builtin_id() -> None:
     assert p.returncode == 0
     ids = [line.split()[0] for line in p.stdout.splitlines() if line and line[0] != " "]
     assert {"PointMaze-U", "PointMaze-U-Far", "GridMaze-U", "PointMaze-L"} <= set(ids)
-    assert "  maze (16 envs): GSRL 0.9 on PointMaze-U" in p.stdout   # each recipe's result
+    assert "  maze (8 envs): PointMaze-U, 5 seeds: GSRL 0.9" in p.stdout   # each recipe's result
+    assert "  grid (8 envs): not measured" in p.stdout
 
 
 def test_config_says_what_the_default_gsrl_is_above_the_table(

@@ -168,7 +168,9 @@ _ANT_PAPER = {**BASE, "absorbing_terminals": True}
 FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
     "maze": RecipeFamily(
         "maze", default=_POINT_MAZE, paper=_MAZE,
-        result="RESULT"),
+        result="PointMaze-U, 5 seeds: GSRL 0.9 at 5k steps with planning, 12.5k with the policy "
+               "alone, HER 12.5k; gamma 0.995 also the best of those measured for HER on "
+               "U-Far, S-Far and M-Far (docs/results/maze_backbone, \"The discount\")"),
     "grid": RecipeFamily(
         "grid", default=_MAZE, paper=_MAZE,
         result="not measured (the point mazes' recipe at gamma 0.98, on DQN)"),
