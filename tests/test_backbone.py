@@ -215,7 +215,7 @@ def test_the_mujoco_tasks_take_the_her_backbone() -> None:
 
 
 def test_the_her_backbone_wires_the_three_parts() -> None:
-    agent = _agent()
+    agent = _agent(gamma=0.98)   # TD targets clipped to [-1/(1-0.98), 0]
     model = agent.model
     assert isinstance(model, ExploringDDPG)
     assert isinstance(model.get_env(), GoalVecNormalize)
