@@ -25,7 +25,7 @@ def _best(tmp_path: Path, *sets: str) -> float:
 
 
 def test_her_learns_pointmaze_u(tmp_path: Path) -> None:
-    # measured: seed 0 reaches 1.0 at 10k env steps (eval every 5k); on PointMaze-U-Far
+    # measured: seed 0 reaches 1.0 at 10k env steps (gamma 0.98 and 0.995); on PointMaze-U-Far
     # seeds 0, 1, 2 reach 1.0 at 5k, 5k and 10k
     assert _best(tmp_path, "env=PointMaze-U", "algo=her", "steps=20000", "seed=0") >= 0.8
 
@@ -46,10 +46,10 @@ def test_gsrl_learns_pointmaze_u_far(tmp_path: Path) -> None:
 
 
 def test_gsrl_finds_and_learns_the_far_goal_of_pointmaze_s_far(tmp_path: Path) -> None:
-    # a hard-exploration maze: HER never reaches 0.9 in 50k on seeds 0 and 1;
-    # the default GSRL (the deep route) reaches 1.0 at 5k with seed 0 (eval every 5k,
-    # threads=1: the first 10k steps of the docs/results/deep_route_pointmazes_5seeds run; the
-    # route before it at 15k); the paper's GSRL (gsrl.variant=paper) stays at 0.0, its graph
-    # flat at ~106 nodes
-    assert _best(tmp_path, "env=PointMaze-S-Far", "algo=gsrl", "steps=10000", "seed=0",
+    # a hard-exploration maze: HER (gamma 0.98) never reaches 0.9 in 50k on seeds 0 and 1;
+    # the default GSRL on the point mazes' recipe (gamma 0.995) with seed 0 is at 0.5 / 0.4 /
+    # 1.0 at 5k / 10k / 15k (threads=1, the docs/results/maze_backbone discount sweep's
+    # gsrl[gamma995] run, evaluated every 2.5k); the paper's GSRL (gsrl.variant=paper) stays at
+    # 0.0, its graph flat at ~106 nodes
+    assert _best(tmp_path, "env=PointMaze-S-Far", "algo=gsrl", "steps=15000", "seed=0",
                  "eval_freq=5000", "threads=1") >= 0.8
