@@ -189,7 +189,7 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
     "ant": RecipeFamily(
         "ant", default=_ANT, paper=_ANT_PAPER,
         result="not measured to learn yet: HER on AntMaze-U (seed 0) is at 0.0 on the far "
-               "task at every evaluation to 1M, GSRL to 400k; HER's ant reaches "
+               "task at every evaluation to 1M, GSRL to 500k; HER's ant reaches "
                "training goals 5-7.5 units of way off in 73-87% of episodes, round the wall "
                "(way > 10) in 0-3%, and with hand-placed waypoints its policy reaches the far "
                "goal in 3-6 of 10 "
