@@ -19,6 +19,7 @@ import numpy as np
 import torch as th
 
 from gsrl.evaluate import load_run
+from gsrl.sb3.normalize import find_normaliser
 
 
 def actions(run_dir: str, n: int = 2000, seed: int = 0) -> dict[str, float | list[float]]:
@@ -29,8 +30,9 @@ def actions(run_dir: str, n: int = 2000, seed: int = 0) -> dict[str, float | lis
     pos, goal = rng.uniform(low, high, (n, len(low))), rng.uniform(low, high, (n, len(low)))
     obs = {"observation": pos.astype(np.float32), "achieved_goal": pos.astype(np.float32),
            "desired_goal": goal.astype(np.float32)}
-    if hasattr(run.eval_env, "obs_rms"):          # the run's input normaliser
-        obs = run.eval_env.normalize_obs(obs)
+    norm = find_normaliser(run.eval_env)           # the run's input normaliser, if any
+    if norm is not None:
+        obs = norm.normalize_obs(obs)
     with th.no_grad():
         a = run.model.actor({k: th.as_tensor(v) for k, v in obs.items()}).numpy()
     to_goal = goal - pos
