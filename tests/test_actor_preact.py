@@ -10,11 +10,12 @@ from gsrl.sb3.her_update import actor_outputs, preact_penalty
 from gsrl.train import build_agent
 
 
-def _model(weight: float):  # type: ignore[no-untyped-def]
+def _model(weight: float, margin: float = 0.0):  # type: ignore[no-untyped-def]
     config = apply_overrides(TrainConfig(), {
         "algo": "her", "learning_starts": 200, "batch_size": 32, "net_arch": [32, 32],
         "gradient_steps": 2, "progress_bar": False, "threads": 1, "normalize": False,
         "target_clip": False, "action_l2": 0.0, "action_preact_l2": weight,
+        "action_preact_margin": margin,
         "learning_rate": 0.01, "seed": 0}).validate()
     return build_agent(config).model
 
@@ -29,6 +30,19 @@ def test_the_penalty_is_the_mean_square_of_the_pre_activations() -> None:
     th.testing.assert_close(pi, mu(x))
     th.testing.assert_close(pre, mu[0](x))
     assert actor_outputs(th.nn.Sequential(th.nn.Linear(3, 2)), x)[1] is None
+
+
+def test_the_margin_penalises_only_the_excess_magnitude() -> None:
+    u = th.tensor([[1.0, -2.5], [3.0, 0.0]])
+    # margin 2: excesses 0, 0.5, 1, 0
+    assert float(preact_penalty(u, 0.5, margin=2.0)) == pytest.approx(0.5 * (0.25 + 1) / 4)
+    assert float(preact_penalty(u, 0.5, margin=0.0)) == pytest.approx(0.5 * (1 + 6.25 + 9) / 4)
+    assert float(preact_penalty(u, 0.5, margin=5.0)) == 0.0
+    grad_in = u.clone().requires_grad_(True)
+    preact_penalty(grad_in, 1.0, margin=2.0).backward()
+    assert grad_in.grad is not None
+    # d/du mean(max(|u| - 2, 0)^2) = 2 * sign(u) * excess / 4
+    th.testing.assert_close(grad_in.grad, th.tensor([[0.0, -0.25], [0.5, 0.0]]))
 
 
 def test_a_saturated_actor_recovers_only_with_the_penalty() -> None:
@@ -48,3 +62,17 @@ def test_a_saturated_actor_recovers_only_with_the_penalty() -> None:
             out[weight] = float(model.actor.mu[:-1](x).abs().mean())
     assert out[0.0] > 15.0
     assert out[1.0] < 5.0
+
+
+def test_with_a_margin_a_saturated_actor_comes_back_to_the_margin() -> None:
+    """The same saturated actor with margin 2: the penalty pulls it back towards ``|u| = 2``,
+    where tanh has a gradient again, and no further than the critic asks."""
+    model = _model(1.0, margin=2.0)
+    model.learn(400)
+    with th.no_grad():
+        model.actor.mu[-2].bias.fill_(20.0)
+    batch = model.replay_buffer.sample(256, env=None).observations
+    x = model.critic.extract_features(batch, model.critic.features_extractor)
+    model.train(50, 32)
+    with th.no_grad():
+        assert float(model.actor.mu[:-1](x).abs().mean()) < 7.0

@@ -51,6 +51,7 @@ RANGES: dict[str, tuple[float | None, bool, float | None, bool]] = {
     "train_episode_steps": (0, False, None, False), "eval_episode_steps": (0, False, None, False),
     "normalize_clip": (0, True, None, False), "action_l2": (0, False, None, False),
     "action_preact_l2": (0, False, None, False),
+    "action_preact_margin": (0, False, None, False),
     "dqn.exploration_fraction": (0, False, 1, False),
     "dqn.exploration_initial_eps": (0, False, 1, False),
     "dqn.exploration_final_eps": (0, False, 1, False),

@@ -246,6 +246,10 @@ class TrainConfig:
         "beyond the paper and HER: weight of an L2 penalty on the actor's pre-tanh outputs in "
         "DDPG/TD3's actor loss, which keeps the actor out of tanh saturation, where its "
         "gradient vanishes (rlkit's policy_pre_activation_weight); 0 = off")
+    action_preact_margin: float = key(0.0, ge=0.0, help=
+        "beyond the paper: action_preact_l2 penalises only the part of a pre-tanh output's "
+        "magnitude beyond this margin, so actions up to tanh(margin) cost nothing (0 = the "
+        "whole output)")
     n_sampled_goal: int = key(4, ge=1, help=
         "HER virtual goals per real transition (4 -> relabel probability 0.8, F.3)")
     goal_selection_strategy: Literal["future", "final", "episode"] = key("future", help=

@@ -239,6 +239,7 @@ def make_model(config: TrainConfig, env: VecEnv,
     if backbone in ("ddpg", "td3"):   # SAC keeps SB3's update (implementation_details)
         extra = {"action_l2": float(config.action_l2 or 0.0),
                  "action_preact_l2": float(config.action_preact_l2),
+                 "action_preact_margin": float(config.action_preact_margin),
                  "target_bounds": return_bounds(reward_levels, config.gamma)
                  if config.target_clip else None,
                  "target_update": config.target_update,

@@ -29,6 +29,8 @@ pre-tanh outputs ``u`` (``pi = tanh(u)``): ``L_pi += action_preact_l2 * mean(u^2
 (:func:`preact_penalty`; rlkit's ``policy_pre_activation_weight``). HER's penalty on ``pi``
 has no gradient where ``tanh`` saturates; this one has, so an actor whose outputs sit at
 ``+-1`` whatever the state and goal is pulled back into the range where ``Q`` can steer it.
+With ``action_preact_margin`` ``m`` > 0 only the part of ``|u|`` beyond ``m`` is penalised,
+``mean(max(|u| - m, 0)^2)``: actions up to ``tanh(m)`` cost nothing, deep saturation does.
 
 and, as an option, the HER code's schedule of the target networks: ``target_update="phase"``
 moves them once, after the phase's last gradient step (its ``update_target_net()`` after
@@ -113,8 +115,11 @@ def actor_outputs(mu: th.nn.Module, obs: th.Tensor) -> tuple[th.Tensor, th.Tenso
     return mu(obs), None
 
 
-def preact_penalty(preact: th.Tensor, weight: float) -> th.Tensor:
-    """``weight * mean(u^2)`` over the batch and the action dimensions."""
+def preact_penalty(preact: th.Tensor, weight: float, margin: float = 0.0) -> th.Tensor:
+    """``weight * mean(max(|u| - margin, 0)^2)`` over the batch and the action dimensions
+    (``weight * mean(u^2)`` at ``margin`` 0)."""
+    if margin > 0:
+        preact = (preact.abs() - margin).clamp(min=0.0)
     return weight * preact.pow(2).mean()
 
 
@@ -192,6 +197,7 @@ class HERUpdateMixin:
     :param target_bounds: ``(lo, hi)`` the TD target is clipped to; ``None``: no clipping
     :param action_l2: weight of the actor's action L2 penalty; 0: none
     :param action_preact_l2: weight of the penalty on the actor's pre-tanh outputs; 0: none
+    :param action_preact_margin: ``|u|`` up to this is not penalised (:func:`preact_penalty`)
     :param target_update: ``"step"``: Polyak-average the target networks after every actor
         update (SB3); ``"phase"``: once per ``train()`` call, after its last gradient step (the
         HER code's ``update_target_net()`` once per cycle)
@@ -204,7 +210,7 @@ class HERUpdateMixin:
 
     def __init__(self, *args: Any, target_bounds: tuple[float, float] | None = None,
                  action_l2: float = 0.0, action_preact_l2: float = 0.0,
-                 target_update: str = "step",
+                 action_preact_margin: float = 0.0, target_update: str = "step",
                  imitation: float = 0.0, imitation_filter: str = "q",
                  absorbing_terminals: bool = False, **kwargs: Any):
         if target_update not in ("step", "phase"):
@@ -221,6 +227,9 @@ class HERUpdateMixin:
         if not action_preact_l2 >= 0.0:
             raise ValueError(f"action_preact_l2={action_preact_l2}: a weight >= 0")
         self.action_preact_l2 = float(action_preact_l2)
+        if not action_preact_margin >= 0.0:
+            raise ValueError(f"action_preact_margin={action_preact_margin}: a margin >= 0")
+        self.action_preact_margin = float(action_preact_margin)
         self.target_update = target_update
         self.absorbing_terminals = bool(absorbing_terminals)
         super().__init__(*args, **kwargs)
@@ -319,7 +328,8 @@ class HERUpdateMixin:
                 q_pi = critic.q_networks[0](th.cat([obs, pi], dim=1))
                 actor_loss = actor_objective(q_pi, pi, self.action_l2)
                 if preact is not None:
-                    actor_loss = actor_loss + preact_penalty(preact, self.action_preact_l2)
+                    actor_loss = actor_loss + preact_penalty(preact, self.action_preact_l2,
+                                                             self.action_preact_margin)
                 if self.imitation > 0:
                     relabelled = getattr(data, "relabelled", None)
                     if relabelled is None:
