@@ -45,29 +45,10 @@ def test_the_margin_penalises_only_the_excess_magnitude() -> None:
     th.testing.assert_close(grad_in.grad, th.tensor([[0.0, -0.25], [0.5, 0.0]]))
 
 
-def test_a_saturated_actor_recovers_only_with_the_penalty() -> None:
-    """An actor whose last layer's bias is 20 outputs +1 in every state (tanh saturated, no
-    gradient through it). 50 gradient steps (Adam 0.01) leave its pre-activations at ~20
-    without the penalty and bring them below 5 with weight 1."""
-    out = {}
-    for weight in (0.0, 1.0):
-        model = _model(weight)
-        model.learn(400)
-        with th.no_grad():
-            model.actor.mu[-2].bias.fill_(20.0)
-        batch = model.replay_buffer.sample(256, env=None).observations
-        x = model.critic.extract_features(batch, model.critic.features_extractor)
-        model.train(50, 32)
-        with th.no_grad():
-            out[weight] = float(model.actor.mu[:-1](x).abs().mean())
-    assert out[0.0] > 15.0
-    assert out[1.0] < 5.0
-
-
-def test_with_a_margin_a_saturated_actor_comes_back_to_the_margin() -> None:
-    """The same saturated actor with margin 2: the penalty pulls it back towards ``|u| = 2``,
-    where tanh has a gradient again, and no further than the critic asks."""
-    model = _model(1.0, margin=2.0)
+def _saturated_then_trained(weight: float, margin: float = 0.0) -> float:
+    """Mean ``|u|`` of an actor whose last layer's bias was set to 20 (tanh saturated in every
+    state), after 50 gradient steps (Adam 0.01)."""
+    model = _model(weight, margin)
     model.learn(400)
     with th.no_grad():
         model.actor.mu[-2].bias.fill_(20.0)
@@ -75,4 +56,17 @@ def test_with_a_margin_a_saturated_actor_comes_back_to_the_margin() -> None:
     x = model.critic.extract_features(batch, model.critic.features_extractor)
     model.train(50, 32)
     with th.no_grad():
-        assert float(model.actor.mu[:-1](x).abs().mean()) < 7.0
+        return float(model.actor.mu[:-1](x).abs().mean())
+
+
+def test_a_saturated_actor_recovers_only_with_the_penalty() -> None:
+    """Without the penalty no gradient comes through the saturated tanh and the
+    pre-activations stay at ~20; with weight 1 they come below 5."""
+    assert _saturated_then_trained(0.0) > 15.0
+    assert _saturated_then_trained(1.0) < 5.0
+
+
+def test_with_a_margin_a_saturated_actor_comes_back_towards_the_margin() -> None:
+    """With margin 2 the penalty pulls the saturated actor back towards ``|u| = 2``, where
+    tanh has a gradient again."""
+    assert _saturated_then_trained(1.0, margin=2.0) < 7.0
