@@ -181,7 +181,7 @@ def test_actor_objective_by_hand() -> None:
 
 
 # ---------------------------------------------------------------------------- the model
-HER_BACKBONE = {"normalize": True, "target_clip": True, "action_l2": 1.0, "action_preact_l2": 0.0}
+HER_BACKBONE = {"normalize": True, "target_clip": True, "action_l2": 1.0}
 
 
 def _agent(**overrides: Any) -> Any:

@@ -19,8 +19,7 @@ GOLDEN = Path(__file__).parent / "data" / "gsrl_paper_golden.json"
 TINY = ["steps=3000", "learning_starts=400", "gradient_steps=2", "batch_size=16",
         "eval_freq=3000", "eval_episodes=1", "net_arch=16,16", "progress_bar=false",
         "gsrl.selector_steps=1", "threads=1",
-        "buffer_size=20000",
-        "gamma=0.98", "action_preact_l2=0"]   # the recording's discount and actor loss
+        "buffer_size=20000", "gamma=0.98"]   # the recording's discount
 KEYS = ["graph/nodes", "graph/edges", "graph/boundary", "goal/value", "goal/group",
         "goal/graph_distance_to_target"]
 

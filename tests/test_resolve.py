@@ -191,20 +191,3 @@ def test_an_env_gsrl_has_no_preset_for_takes_the_generic_recipe() -> None:
     assert (config.train_episode_steps, config.eval_episode_steps) == (123, 123)
     assert config.normalize is True and config.gradient_steps == 2   # set keys win
     assert FAMILIES["generic"].default == BASE
-
-
-def test_point_mazes_penalise_the_actors_preactivations_by_default() -> None:
-    """The point mazes' recipe (built-in and drawn with --maze, CLI and Python API alike) puts
-    0.1 on the actor's pre-tanh outputs; the paper recipe, the grid mazes and any env without
-    a recipe of its own put 0, and a user's value wins."""
-    maze = str(Path(__file__).parents[1] / "examples" / "mazes" / "hall.txt")
-    for sets in (["env=PointMaze-U-Far"], ["env=PointMaze-Far", f"maze={maze}"]):
-        assert build_config(None, sets).action_preact_l2 == 0.1
-    assert build_config(None, ["env=PointMaze-U-Far", "recipe=paper"]).action_preact_l2 == 0.0
-    assert build_config(None, ["env=GridMaze-U"]).action_preact_l2 == 0.0
-    assert build_config(None, ["env=PointMaze-U", "action_preact_l2=0"]).action_preact_l2 == 0.0
-    agent = make_agent("PointMaze-U-Far", TrainConfig(algo="her", **TINY))
-    assert (agent.config.action_preact_l2, agent.model.action_preact_l2) == (0.1, 0.1)
-    generic = make_agent(gym.make("PointMaze", max_episode_steps=50),
-                         TrainConfig(algo="her", **TINY))
-    assert generic.model.action_preact_l2 == 0.0
