@@ -22,14 +22,10 @@ from gsrl.envs.presets import robotics_available
 
 def test_defaults_are_paper_f3_settings() -> None:
     """The paper recipe (and the mazes' default recipe) is App. F.3's update schedule; the
-    point mazes' default discounts at 0.995 and penalises the actor's pre-tanh outputs (0.1),
-    the paper recipe and the grid mazes discount at 0.98 with no such penalty."""
+    point mazes' default discounts at 0.995, the paper recipe and the grid mazes at 0.98."""
     c = build_config(None, ["recipe=paper"])
-    assert dataclasses.replace(c, recipe="default", gamma=0.995,
-                               action_preact_l2=0.1) == build_config()
-    grid = build_config(None, ["env=GridMaze-U"])
-    assert (c.gamma, grid.gamma) == (0.98, 0.98)
-    assert (c.action_preact_l2, grid.action_preact_l2) == (0.0, 0.0)
+    assert dataclasses.replace(c, recipe="default", gamma=0.995) == build_config()
+    assert (c.gamma, build_config(None, ["env=GridMaze-U"]).gamma) == (0.98, 0.98)
     assert c.net_arch == (256, 256, 256)
     assert c.learning_rate == 5e-4
     assert c.tau == pytest.approx(1 - 0.98)

@@ -242,12 +242,10 @@ class TrainConfig:
     action_l2: float | None = key(None, ge=0.0, help=
         "weight of the L2 penalty on the actor's (scaled) actions in DDPG/TD3's actor loss (HER "
         "benchmark: 1.0; 0 = off); empty = the env's recipe, as for normalize")
-    action_preact_l2: float | None = key(None, ge=0.0, help=
+    action_preact_l2: float = key(0.0, ge=0.0, help=
         "beyond the paper and HER: weight of an L2 penalty on the actor's pre-tanh outputs in "
         "DDPG/TD3's actor loss, which keeps the actor out of tanh saturation, where its "
-        "gradient vanishes (rlkit's policy_pre_activation_weight); 0 = off; empty = the env's "
-        "recipe: 0.1 on the point mazes, where a saturated actor froze the maps of large mazes "
-        "(docs/results/maze_backbone), 0 elsewhere")
+        "gradient vanishes (rlkit's policy_pre_activation_weight); 0 = off")
     action_preact_margin: float = key(0.0, ge=0.0, help=
         "beyond the paper: action_preact_l2 penalises only the part of a pre-tanh output's "
         "magnitude beyond this margin, so actions up to tanh(margin) cost nothing (0 = the "

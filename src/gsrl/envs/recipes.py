@@ -40,11 +40,11 @@ PAPER_UPDATES: Mapping[str, Any] = MappingProxyType({
 """The paper's update schedule and exploration noise (App. F.3)."""
 
 HER_BACKBONE: Mapping[str, Any] = MappingProxyType({
-    "normalize": True, "target_clip": True, "action_l2": 1.0, "action_preact_l2": 0.0})
+    "normalize": True, "target_clip": True, "action_l2": 1.0})
 """The HER benchmark's input normaliser, TD-target clipping and action L2 penalty."""
 
 PLAIN_BACKBONE: Mapping[str, Any] = MappingProxyType({
-    "normalize": False, "target_clip": False, "action_l2": 0.0, "action_preact_l2": 0.0})
+    "normalize": False, "target_clip": False, "action_l2": 0.0})
 """SB3's plain DDPG: raw inputs, no TD-target clipping, no action penalty."""
 
 GOAL_JUDGING: Mapping[str, Any] = MappingProxyType({
@@ -96,14 +96,11 @@ class RecipeFamily:
 # (docs/results/backbone_ufar). The point mazes' default discounts at 0.995 = 1 - 1/200, the
 # training episode's length, where the HER benchmark's 0.98 is 1 - 1/50 for its 50-step Fetch
 # episodes: on the far-goal point mazes it is HER's best backbone and GSRL's policy alone
-# follows the route sooner (docs/results/maze_backbone, "The discount"). On raw inputs the
-# actor of a large maze can saturate at one corner action, and its map freezes (the 38 x 38
-# rooms maze, examples/mazes/zigzag.txt); a 0.1 L2 penalty on its pre-tanh outputs ended every
-# freeze measured and made HER 5/5 on M-Far (docs/results/maze_backbone, "The pre-tanh
-# penalty"). The grid mazes' (DQN) discount has not been measured and stays 0.98.
+# follows the route sooner (docs/results/maze_backbone, "The discount"). The grid mazes'
+# (DQN) discount has not been measured and stays 0.98.
 _MAZE = {**PAPER_UPDATES, **PLAIN_BACKBONE,
          "steps": 100_000, "eval_freq": 5000, "checkpoint_every": 10_000}
-_POINT_MAZE = {**_MAZE, "gamma": 0.995, "action_preact_l2": 0.1}
+_POINT_MAZE = {**_MAZE, "gamma": 0.995}
 
 # FetchPush with the HER code's settings at two MPI workers' sample throughput, in one process
 # (docs/results/fetchpush_her_recipe_500k, docs/results/fetchpush_gsrl_vs_her_500k,
