@@ -122,7 +122,8 @@ def test_waypoints_train_and_evaluate_on_the_graph(tmp_path: Path) -> None:
     from gsrl.sb3.wrappers import WaypointWrapper
 
     config = build_config(None, [*TINY, "env=PointMaze-U-Far", "algo=gsrl",
-                                 "gsrl.waypoint_hops=3", "gsrl.eval_waypoints=true"])
+                                 "gsrl.waypoint_hops=3", "gsrl.eval_waypoints=true",
+                                 "gsrl.route_clearance=2"])
     result = train(config, tmp_path / "run", echo=False)
     rows = _rows(result.run_dir)
     assert _last(rows, "goal/waypoint_steps") > 0          # the far goal: waypoints shown
@@ -131,12 +132,14 @@ def test_waypoints_train_and_evaluate_on_the_graph(tmp_path: Path) -> None:
     while hasattr(env, "env"):
         chain.append(env)
         env = env.env
-    assert [w.relabel_reward for w in chain if isinstance(w, WaypointWrapper)] == [True]
+    assert [(w.relabel_reward, w.clearance) for w in chain
+            if isinstance(w, WaypointWrapper)] == [(True, 2.0)]
     from gsrl.evaluate import load_run
 
     loaded = load_run(result.run_dir)
     wrapped = loaded.eval_env.envs[0].env
     assert isinstance(wrapped, WaypointWrapper) and not wrapped.relabel_reward
+    assert wrapped.clearance == 2.0
     assert wrapped.feed.graph.n_nodes == _last(rows, "graph/nodes")
     # the policy alone is evaluated beside the planning evaluation, in the same rows
     evals = [r for r in rows if r.get("eval/success_rate", "") != ""]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from gsrl.core.graph import TransitionGraph
-from gsrl.core.waypoints import GraphRoute
+from gsrl.core.waypoints import GraphRoute, clearance_costs
 
 
 def _corridor(n: int) -> TransitionGraph:
@@ -57,3 +57,38 @@ def test_cells_outside_the_field_keep_the_aim_and_no_route_means_the_goal() -> N
     assert route.waypoint(3) is None
     with pytest.raises(ValueError, match="hops"):
         GraphRoute(g, hops=0)
+
+
+def test_clearance_costs_count_the_unmapped_neighbours_by_hand() -> None:
+    """A 4 x 4 grid (id = 4 * row + column) mapped on row 1 and cell 0; weight 2."""
+    costs = clearance_costs([0, 4, 5, 6, 7], (4, 4), 2.0)
+    # cell 5 (1, 1): of its 8 neighbours 0, 4 and 6 are mapped -> 2 x 5/8
+    # cell 0 (0, 0): 5 neighbours beyond the edge, of the 3 inside 4 and 5 mapped -> 2 x 6/8
+    # cell 4 (1, 0): 3 beyond the edge, 0 and 5 mapped -> 2 x 6/8; cell 6 (1, 2): 5, 7 -> 6/8
+    # cell 7 (1, 3): 3 beyond the edge, only 6 mapped -> 2 x 7/8
+    assert costs == {0: 1.5, 4: 1.5, 5: 1.25, 6: 1.5, 7: 1.75}
+    assert clearance_costs([0, 4, 5], (4, 4), 0.0) == {0: 0.0, 4: 0.0, 5: 0.0}
+    assert clearance_costs([], (4, 4), 1.0) == {}
+    with pytest.raises(ValueError, match=">= 0"):
+        clearance_costs([0], (4, 4), -1.0)
+
+
+def test_costs_route_along_the_open_way_when_it_is_not_much_longer() -> None:
+    """Two ways 0 -> 3: along a wall 0 -> 1 -> 2 -> 3 (3 hops, cells 1 and 2 cost 1 extra
+    each) and in the open 0 -> 4 -> 5 -> 6 -> 3 (4 hops, free)."""
+    g = TransitionGraph("continuous", max_degree=9)
+    for u, v in [(0, 1), (1, 2), (2, 3), (0, 4), (4, 5), (5, 6), (6, 3)]:
+        g.add_transition(u, v)
+    plain = GraphRoute(g, hops=2)
+    plain.start(0, 3)
+    assert plain.to_goal[0] == 3 and plain.aim == 2          # the fewest hops: by the wall
+    route = GraphRoute(g, hops=2)
+    route.start(0, 3, {1: 1.0, 2: 1.0})
+    # cost to 3: via the wall (1 + 1) + (1 + 1) + 1 = 5, in the open 1 + 1 + 1 + 1 = 4
+    assert route.to_goal == {3: 0.0, 2: 1.0, 6: 1.0, 1: 3.0, 5: 2.0, 4: 3.0, 0: 4.0}
+    assert route.aim == 5                                    # 2 hops along the open way
+    assert route.waypoint(4) == 5                            # not yet there: kept
+    assert route.waypoint(5) is None                         # 2 hops to go: the goal itself
+    # a wall twice as costly the other way round: the wall's way again
+    route.start(0, 3, {4: 3.0})
+    assert route.aim == 2

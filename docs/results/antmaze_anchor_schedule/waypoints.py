@@ -12,7 +12,9 @@ not any method's planner: they say whether the policy's walking would carry it r
 something told it the way. "The map's waypoints, patience P": GSRL's test-time planner
 (``gsrl.eval_waypoints``, :class:`gsrl.sb3.wrappers.WaypointWrapper`) on the checkpoint's
 transition graph (GSRL's map, or HER's passive one), ``gsrl.waypoint_hops`` hops apart, each
-given up after P steps without reaching it (``gsrl.eval_waypoint_patience``; 0 = never).
+given up after P steps without reaching it (``gsrl.eval_waypoint_patience``; 0 = never), along
+the fewest hops or, with ``--clearance C``, the map's cheapest way with a cell along a wall
+costing up to ``C`` extra hops (``gsrl.route_clearance``).
 """
 
 from __future__ import annotations
@@ -88,6 +90,9 @@ def main() -> None:
     parser.add_argument("--patience", type=int, nargs="*", default=[25, 100, 0])
     parser.add_argument("--hops", type=int, nargs="*", default=[],
                         help="waypoint spacings to try (default: the run's gsrl.waypoint_hops)")
+    parser.add_argument("--clearance", type=float, nargs="*", default=[0.0],
+                        help="route clearances to try (gsrl.route_clearance; 0: fewest hops)")
+    parser.add_argument("--seed", type=int, default=1000, help="first episode's seed")
     args = parser.parse_args()
     name, config, model, norm = load_policy(args.run)
     feed = run_graph_feed(args.run)
@@ -98,12 +103,13 @@ def main() -> None:
     print("| --- | --- | --- | --- |")
     rows = [("the goal alone", (), None),
             ("hand waypoints round the wall", ROUTE, None)]
-    rows += [(f"the map's waypoints, {h} hops apart, patience {p}", (),
-              lambda env, h=h, p=p: WaypointWrapper(env, feed, h, relabel_reward=False,
-                                                    patience=p))
-             for h in spacings for p in args.patience]
+    rows += [(f"the map's waypoints, {h} hops apart, patience {p}"
+              + (f", clearance {c:g}" if c else ""), (),
+              lambda env, h=h, p=p, c=c: WaypointWrapper(env, feed, h, relabel_reward=False,
+                                                         patience=p, clearance=c))
+             for c in args.clearance for h in spacings for p in args.patience]
     for label, route, planner in rows:
-        out = [play(config, model, norm, 1000 + e, route, args.switch, planner)
+        out = [play(config, model, norm, args.seed + e, route, args.switch, planner)
                for e in range(args.episodes)]
         passed = f"{np.mean([o[2] for o in out]):.1f}" if route else ""
         print(f"| {label} | {np.mean([o[0] for o in out]):.1f} | "

@@ -148,6 +148,10 @@ class GSRLConfig:
     eval_waypoint_patience: int = key(UNSET, ge=0, help=
         "with eval_waypoints: a waypoint not reached in this many steps ends test-time planning "
         "for the episode (the policy then acts for the target itself); 0 = no limit")
+    route_clearance: float = key(0.0, ge=0.0, help=
+        "beyond the paper, with waypoint_hops > 0: the waypoints' route (training and test "
+        "time) is the map's cheapest way, a cell costing 1 + this x the share of its grid "
+        "neighbours not on the map, so it keeps off the cells along walls; 0 = the fewest hops")
     eval_waypoints: bool = key(UNSET, help=
         "beyond the paper: evaluation plans on the graph too (test-time waypoints towards the "
         "real target, as MAP plans at test time; needs waypoint_hops > 0); false = the policy "

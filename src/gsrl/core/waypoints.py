@@ -16,14 +16,56 @@ al. 2019) but on GSRL's own transition graph:
   episode discovered (not in the field) keeps the current aim;
 - ``None`` means "the behaviour goal itself": within ``hops`` of it, or no route known.
 
-Pure Python over :class:`~gsrl.core.graph.TransitionGraph`.
+With ``costs`` (``gsrl.route_clearance``, :func:`clearance_costs`) the distance field is the
+cheapest way rather than the fewest hops: entering cell ``v`` costs ``1 + costs[v]``, so a route
+keeps off cells next to walls (their grid neighbours unmapped) when a way through open cells is
+not much longer. On AntMaze-U the fewest-hops route hugs the inner wall one unit from its face,
+where a hand route down the corridors' centre line carries the same policy round the U.
+
+Pure Python over :class:`~gsrl.core.graph.TransitionGraph` (and numpy for the costs).
 """
 
 from __future__ import annotations
 
+import heapq
+import itertools
+from collections.abc import Iterable, Mapping, Sequence
+
+import numpy as np
+
 from gsrl.core.graph import TransitionGraph
 
-__all__ = ["GraphRoute"]
+__all__ = ["GraphRoute", "clearance_costs"]
+
+
+def clearance_costs(nodes: Iterable[int], shape: Sequence[int],
+                    weight: float) -> dict[int, float]:
+    """Each node's extra cost for a route through it: ``weight`` x the share of its grid
+    neighbours (the ``3^d - 1`` cells around it; those beyond the grid's edge included) that
+    are not on the map.
+
+    :param nodes: the map's cells (flat ids of a grid of ``shape``, C order, as
+        :class:`~gsrl.core.discretiser.UniformDiscretiser` numbers them)
+    :param shape: cells per dimension
+    :param weight: the cost of a cell none of whose neighbours is mapped, ``>= 0``
+    :returns: ``{node: cost}``
+    """
+    if weight < 0:
+        raise ValueError(f"clearance weight must be >= 0, got {weight}")
+    ids = np.asarray(list(nodes), dtype=np.int64)
+    dims = tuple(int(k) for k in shape)
+    if ids.size == 0:
+        return {}
+    idx = np.stack(np.unravel_index(ids, dims), axis=-1)                  # (n, d)
+    offsets = np.array([o for o in itertools.product((-1, 0, 1), repeat=len(dims))
+                        if any(o)], dtype=np.int64)                         # (3^d - 1, d)
+    around = idx[:, None, :] + offsets[None]                                # (n, m, d)
+    inside = ((around >= 0) & (around < np.array(dims))).all(-1)           # (n, m)
+    flat = np.ravel_multi_index(tuple(np.clip(around, 0, np.array(dims) - 1).transpose(2, 0, 1)),
+                                dims)
+    mapped = np.isin(flat, ids) & inside
+    unmapped = 1.0 - mapped.mean(axis=1)
+    return {int(v): float(weight * u) for v, u in zip(ids.tolist(), unmapped, strict=True)}
 
 
 class GraphRoute:
@@ -38,24 +80,62 @@ class GraphRoute:
             raise ValueError(f"waypoint hops must be >= 1, got {hops}")
         self.graph = graph
         self.hops = int(hops)
-        self.to_goal: dict[int, int] = {}    # cell -> hops to the goal cell
+        self.to_goal: Mapping[int, float] = {}  # cell -> hops (or cost) to the goal cell
+        self.costs: Mapping[int, float] = {}  # extra cost of entering a cell (none: hops)
         self.aim: int | None = None          # current waypoint cell
 
-    def start(self, cell: int, goal: int | None) -> None:
-        """Plan towards ``goal`` from anywhere (``None`` or unknown: no waypoints)."""
-        self.to_goal = self.graph.bfs_hops_to(goal) if goal is not None and goal in self.graph \
-            else {}
+    def start(self, cell: int, goal: int | None,
+              costs: Mapping[int, float] | None = None) -> None:
+        """Plan towards ``goal`` from anywhere (``None`` or unknown: no waypoints); with
+        ``costs``, along the cheapest way (entering ``v`` costs ``1 + costs.get(v, 0)``)."""
+        self.costs = costs or {}
+        known = goal is not None and goal in self.graph
+        if not known:
+            self.to_goal = {}
+        elif self.costs:
+            self.to_goal = self._cheapest_to(int(goal))  # type: ignore[arg-type]
+        else:
+            self.to_goal = self.graph.bfs_hops_to(goal)  # type: ignore[arg-type]
         self.aim = None
         self.waypoint(cell)
 
+    def _cheapest_to(self, goal: int) -> dict[int, float]:
+        """Dijkstra over in-edges: every node's cheapest cost to ``goal``."""
+        dist: dict[int, float] = {goal: 0.0}
+        heap = [(0.0, goal)]
+        into, costs = self.graph.in_neighbours, self.costs
+        while heap:
+            d, v = heapq.heappop(heap)
+            if d > dist[v]:
+                continue
+            step = 1.0 + costs.get(v, 0.0)   # entering v
+            for u in into(v).tolist():
+                if d + step < dist.get(u, float("inf")):
+                    dist[u] = d + step
+                    heapq.heappush(heap, (d + step, u))
+        return dist
+
+    def _next(self, cell: int) -> int:
+        """The out-neighbour one hop down the distance field from ``cell``."""
+        dist, costs = self.to_goal, self.costs
+        options = [v for v in self.graph.out_neighbours(cell).tolist() if v in dist]
+        if not costs:
+            return min((dist[v], v) for v in options)[1]
+        return min((1.0 + costs.get(v, 0.0) + dist[v], v) for v in options)[1]
+
     def descend(self, cell: int, steps: int) -> int:
         """The cell ``steps`` hops down the distance field from ``cell`` (in the field)."""
-        dist, out = self.to_goal, self.graph.out_neighbours
         for _ in range(steps):
-            if dist[cell] == 0:
+            if self.to_goal[cell] == 0:
                 break
-            cell = min((dist[v], v) for v in out(cell).tolist() if v in dist)[1]
+            cell = self._next(cell)
         return cell
+
+    def _near(self, cell: int) -> bool:
+        """Within ``hops`` hops of the goal along the distance field."""
+        if not self.costs:
+            return self.to_goal[cell] <= self.hops
+        return self.to_goal[self.descend(cell, self.hops)] == 0
 
     def waypoint(self, cell: int) -> int | None:
         """The cell to aim at from ``cell``, or ``None`` for the behaviour goal itself."""
@@ -63,8 +143,8 @@ class GraphRoute:
         cell = int(cell)
         if cell not in dist:                 # no route known from here: keep the aim
             return self.aim
-        if self.aim is None and dist[cell] <= self.hops:
+        if self.aim is None and self._near(cell):
             return None                      # near the goal: the goal itself from now on
         if self.aim is None or dist[cell] <= dist[self.aim]:
-            self.aim = None if dist[cell] <= self.hops else self.descend(cell, self.hops)
+            self.aim = None if self._near(cell) else self.descend(cell, self.hops)
         return self.aim

@@ -240,6 +240,11 @@ class WaypointWrapper(gym.Wrapper):
     (``gsrl.eval_waypoint_patience``; test-time planning must not hold back a policy that
     already knows the way when a waypoint is one it cannot reach).
 
+    With ``clearance`` > 0 (``gsrl.route_clearance``) the route is the cheapest way on the map
+    rather than the fewest hops, a cell costing ``1 + clearance x`` the share of its grid
+    neighbours not on the map (:func:`~gsrl.core.waypoints.clearance_costs`): it keeps off
+    the cells along walls.
+
     :param env: the behaviour-goal wrapper (training) or an evaluation env
     :param feed: the graph feed shared with the proposer (only read here)
     :param hops: how many hops ahead along the path the waypoint is
@@ -251,12 +256,18 @@ class WaypointWrapper(gym.Wrapper):
         evaluation env, whose goal is the target
     :param store_target: waypoints on the episodes that pursue the real target, their
         transitions stored for the target (above)
+    :param clearance: the route's cost of a cell with no mapped neighbour, beyond its hop
+        (0: the fewest hops)
     """
 
     def __init__(self, env: gym.Env, feed: GraphFeed, hops: int, relabel_reward: bool = True,
                  to_target: bool = True, patience: int = 0,
-                 behaviour: BehaviourGoalWrapper | None = None, store_target: bool = False):
+                 behaviour: BehaviourGoalWrapper | None = None, store_target: bool = False,
+                 clearance: float = 0.0):
         super().__init__(env)
+        if clearance < 0:
+            raise ValueError(f"route clearance must be >= 0, got {clearance}")
+        self.clearance = float(clearance)
         if (store_target or not to_target) and behaviour is None:
             raise ValueError("to_target=False and store_target=True need the behaviour-goal "
                              "wrapper (behaviour=...)")
@@ -286,7 +297,13 @@ class WaypointWrapper(gym.Wrapper):
         self._storing = self.store_target and self.behaviour is not None \
             and self.behaviour.pursues_target
         self._cell, self._goal, self._waypoint_steps, self._on_aim = None, None, 0, 0
-        self.route.start(start, goal_cell)
+        costs = None
+        if self.clearance > 0 and goal_cell is not None:
+            from gsrl.core.waypoints import clearance_costs
+
+            costs = clearance_costs(self.feed.graph.nodes().tolist(),
+                                    self.feed.discretiser.bins, self.clearance)
+        self.route.start(start, goal_cell, costs)
         self._aim(start)
         return self._with_waypoint(obs), info
 

@@ -29,25 +29,29 @@ class EvalWaypoints(Part):
 
     :param hops: hops between waypoints (``gsrl.waypoint_hops``), ``>= 1``
     :param patience: steps allowed per waypoint, 0 = no limit
+    :param clearance: ``gsrl.route_clearance``, the route's cost of a cell along a wall
     """
 
     key = "gsrl.eval_waypoints"
     plans_at_test_time = True
 
-    def __init__(self, hops: int, patience: int = 0):
+    def __init__(self, hops: int, patience: int = 0, clearance: float = 0.0):
         if hops < 1 or patience < 0:
             raise ValueError(f"test-time waypoints need hops >= 1 and patience >= 0, got "
                              f"{hops} and {patience}")
         self.hops = int(hops)
         self.patience = int(patience)
+        self.clearance = float(clearance)
 
     @classmethod
     def from_config(cls, config: TrainConfig) -> EvalWaypoints | None:
         g = config.gsrl
-        return cls(g.waypoint_hops, g.eval_waypoint_patience) if g.eval_waypoints else None
+        if not g.eval_waypoints:
+            return None
+        return cls(g.waypoint_hops, g.eval_waypoint_patience, clearance=g.route_clearance)
 
     def wrap_eval(self, env: gym.Env, feed: GraphFeed) -> gym.Env:
         from gsrl.sb3.wrappers import WaypointWrapper
 
         return WaypointWrapper(env, feed, self.hops, relabel_reward=False,
-                               patience=self.patience)
+                               patience=self.patience, clearance=self.clearance)

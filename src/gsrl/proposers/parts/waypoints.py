@@ -34,13 +34,16 @@ class Waypoints(Part):
     :param hops: ``k``, hops between waypoints, ``>= 1``
     :param to_target: also give waypoints when the behaviour goal is the real target
     :param store_target: give them then, and store those episodes for the real target
+    :param clearance: ``gsrl.route_clearance``, the route's cost of a cell along a wall
     """
 
     key = "gsrl.waypoint_hops"
 
-    def __init__(self, hops: int, to_target: bool = True, store_target: bool = False):
+    def __init__(self, hops: int, to_target: bool = True, store_target: bool = False,
+                 clearance: float = 0.0):
         if hops < 1:
             raise ValueError(f"waypoint_hops must be >= 1 to give waypoints, got {hops}")
+        self.clearance = float(clearance)
         self.hops = int(hops)
         self.to_target = bool(to_target)
         self.store_target = bool(store_target)
@@ -50,11 +53,13 @@ class Waypoints(Part):
         g = config.gsrl
         if g.waypoint_hops < 1:
             return None
-        return cls(g.waypoint_hops, g.waypoints_to_target, store_target=g.target_route)
+        return cls(g.waypoint_hops, g.waypoints_to_target, store_target=g.target_route,
+                   clearance=g.route_clearance)
 
     def wrap_train(self, env: gym.Env, behaviour: BehaviourGoalWrapper) -> gym.Env:
         from gsrl.sb3.wrappers import WaypointWrapper
 
         assert behaviour.feed is not None, "waypoints need the graph feed"
         return WaypointWrapper(env, behaviour.feed, self.hops, to_target=self.to_target,
-                               behaviour=behaviour, store_target=self.store_target)
+                               behaviour=behaviour, store_target=self.store_target,
+                               clearance=self.clearance)
