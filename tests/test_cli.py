@@ -83,6 +83,24 @@ def test_eval_loads_the_checkpoint(tiny_run: Path) -> None:
     assert 0.0 <= rate <= 1.0
 
 
+def test_eval_set_changes_test_time_keys_only(tiny_run: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """`gsrl eval --set` takes the test-time keys; any other key, or a bad value, is one error
+    line and exit 2, and the run directory is left as it was."""
+    before = sorted(p.name for p in tiny_run.rglob("*"))
+    p = gsrl_here(capsys, "eval", str(tiny_run), "--episodes", "1", "--set",
+                  "eval_episode_steps=3")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith("success_rate ")
+    for item, needle in (("steps=5", "only the test-time keys"),
+                         ("gsrl.eval_waypoint_patience=-1", "eval_waypoint_patience"),
+                         ("gsrl.route_clearance", "expected key=value")):
+        p = gsrl_here(capsys, "eval", str(tiny_run), "--set", item)
+        lines = p.stderr.splitlines()
+        assert p.returncode == 2 and len(lines) == 1 and needle in lines[0], p.stderr
+    assert sorted(p.name for p in tiny_run.rglob("*")) == before
+
+
 def test_existing_run_directory_is_refused(tiny_run: Path) -> None:
     before = (tiny_run / "summary.json").read_text()
     p = run("train", "--run-dir", str(tiny_run), "--steps", "100")

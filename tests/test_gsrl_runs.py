@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gsrl.config import VARIANTS, build_config
+from gsrl.config import VARIANTS, ConfigError, build_config
 from gsrl.evaluate import evaluate_run
 from gsrl.sb3.buffers import RelatedHerReplayBuffer
 from gsrl.train import train
@@ -140,6 +140,14 @@ def test_waypoints_train_and_evaluate_on_the_graph(tmp_path: Path) -> None:
     wrapped = loaded.eval_env.envs[0].env
     assert isinstance(wrapped, WaypointWrapper) and not wrapped.relabel_reward
     assert wrapped.clearance == 2.0
+    # evaluated with other test-time keys than the run's, as `gsrl eval --set` does
+    other = load_run(result.run_dir, test_time={"gsrl.route_clearance": "0",
+                                                "gsrl.eval_waypoint_patience": "7"})
+    replanned = other.eval_env.envs[0].env
+    assert isinstance(replanned, WaypointWrapper)
+    assert (replanned.clearance, replanned.patience) == (0.0, 7)
+    with pytest.raises(ConfigError, match="test-time keys"):
+        load_run(result.run_dir, test_time={"gamma": "0.9"})
     assert wrapped.feed.graph.n_nodes == _last(rows, "graph/nodes")
     # the policy alone is evaluated beside the planning evaluation, in the same rows
     evals = [r for r in rows if r.get("eval/success_rate", "") != ""]

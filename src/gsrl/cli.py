@@ -173,9 +173,23 @@ def eval_(
                                               "(map.eval_planner, gsrl.eval_waypoints)")
                            ] = False,
     trust_pickle: Annotated[bool, typer.Option("--trust-pickle", help=TRUST_PICKLE_HELP)] = False,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE of a test-time "
+                                                   "key, evaluated instead of the run's: "
+                                                   "gsrl.eval_waypoints, "
+                                                   "gsrl.eval_waypoint_patience, "
+                                                   "gsrl.waypoint_hops, gsrl.route_clearance, "
+                                                   "map.eval_planner, eval_episode_steps "
+                                                   "(repeatable)")] = None,
 ) -> None:
     """Load a run's checkpoint and print its success rate on the evaluation goal; with --video,
     record those episodes (one frame after the reset and one after every step)."""
+    from gsrl.config.loading import parse_set_options
+
+    try:
+        test_time = parse_set_options(set_ or [])
+    except ConfigError as exc:
+        _fail(str(exc))
+        return
     if video is None:
         from gsrl.evaluate import evaluate_run
 
@@ -183,7 +197,8 @@ def eval_(
             _fail(f"{'--fps' if fps is not None else '--overlay'} needs --video FILE")
         try:
             result = evaluate_run(run_dir, episodes=10 if episodes is None else episodes,
-                                  seed=seed, plan=not policy_only, trust_pickle=trust_pickle)
+                                  seed=seed, plan=not policy_only, trust_pickle=trust_pickle,
+                                  test_time=test_time)
         except ConfigError as exc:
             _fail(str(exc))
             return
@@ -195,7 +210,7 @@ def eval_(
     try:
         clip = record_video(run_dir, video, episodes=1 if episodes is None else episodes,
                             fps=fps, seed=seed, overlay=overlay, plan=not policy_only,
-                            trust_pickle=trust_pickle)
+                            trust_pickle=trust_pickle, test_time=test_time)
     except ConfigError as exc:
         _fail(str(exc))
         return

@@ -11,7 +11,7 @@ final model (the replay buffer itself is not saved)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -80,7 +80,8 @@ class LoadedRun:
 
 
 def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = None,
-                 plan: bool = True, trust_pickle: bool = False) -> EvalResult:
+                 plan: bool = True, trust_pickle: bool = False,
+                 test_time: Mapping[str, Any] | None = None) -> EvalResult:
     """Load a run's final model (:func:`load_run`) and evaluate it on the run's evaluation goal.
 
     :param run_dir: a finished run directory
@@ -88,8 +89,10 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
     :param seed: evaluation env seed (default: the run's evaluation seed)
     :param plan: with the run's test-time planner, if it has one (see :func:`load_run`)
     :param trust_pickle: see :func:`load_run`
+    :param test_time: see :func:`load_run`
     """
-    run = load_run(run_dir, episodes=episodes, seed=seed, plan=plan, trust_pickle=trust_pickle)
+    run = load_run(run_dir, episodes=episodes, seed=seed, plan=plan, trust_pickle=trust_pickle,
+                   test_time=test_time)
     successes: list[float] = []
 
     def on_step(locals_: dict, _globals: dict) -> None:
@@ -102,10 +105,29 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
     return EvalResult(float(np.mean(successes)), float(np.mean(returns)), episodes)
 
 
+TEST_TIME_KEYS = ("gsrl.eval_waypoints", "gsrl.eval_waypoint_patience", "gsrl.waypoint_hops",
+                  "gsrl.route_clearance", "map.eval_planner", "eval_episode_steps")
+"""Config keys ``gsrl eval --set`` may change: what the evaluation plans and how long its
+episodes are, nothing the trained networks depend on."""
+
+
+def with_test_time_keys(config: TrainConfig, overrides: Mapping[str, Any]) -> TrainConfig:
+    """``config`` with test-time keys (:data:`TEST_TIME_KEYS`) changed, validated.
+
+    :raises ConfigError: a key that is not a test-time key, or a bad value
+    """
+    other = sorted(set(overrides) - set(TEST_TIME_KEYS))
+    if other:
+        raise ConfigError(f"gsrl eval --set changes only the test-time keys "
+                          f"({', '.join(TEST_TIME_KEYS)}), not {', '.join(other)}")
+    return apply_overrides(config, dict(overrides)).validate()
+
+
 def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
              env_kwargs: dict[str, Any] | None = None,
              wrap: Callable[[gym.Env], gym.Env] | None = None, plan: bool = True,
-             trust_pickle: bool = False) -> LoadedRun:
+             trust_pickle: bool = False, test_time: Mapping[str, Any] | None = None
+             ) -> LoadedRun:
     """Load a run's final model with the evaluation env :func:`evaluate_run` uses: the agent
     rebuilt from ``config.yaml`` with the weights of ``model/``, read without pickle.
 
@@ -119,11 +141,16 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
     :param trust_pickle: for a run without ``model/`` (an older gsrl), load SB3's
         ``model.zip``, which unpickles objects stored in it: that runs any code its author put
         there, so only for runs you trust
+    :param test_time: test-time keys to evaluate with instead of the run's
+        (:data:`TEST_TIME_KEYS`, e.g. ``{"gsrl.route_clearance": 2}``)
     :raises ConfigError: not a run directory, no model (or only ``model.zip`` without
-        ``trust_pickle``), a torn ``model/``, a missing or unfitting normaliser
+        ``trust_pickle``), a torn ``model/``, a missing or unfitting normaliser, a key in
+        ``test_time`` that is not a test-time key
     """
     config = load_run_config(run_dir)
     config = resolve_config(config)   # as gsrl train did (a no-op on a resolved config.yaml)
+    if test_time:
+        config = with_test_time_keys(config, test_time)
     if episodes < 1:
         raise ConfigError(f"episodes={episodes} must be >= 1")
     final = read_final_model(run_dir)

@@ -508,7 +508,8 @@ def _maze_resolution(env_id: str) -> dict[str, Any]:
 def record_video(run_dir: str | Path, out: str | Path, episodes: int = 1,
                  fps: float | None = None, seed: int | None = None,
                  overlay: str | None = None, env_kwargs: dict[str, Any] | None = None,
-                 plan: bool = True, trust_pickle: bool = False) -> VideoResult:
+                 plan: bool = True, trust_pickle: bool = False,
+                 test_time: dict[str, Any] | None = None) -> VideoResult:
     """Play a saved run's evaluation episodes and write them as a video (see module docstring).
 
     :param run_dir: a finished run directory
@@ -522,6 +523,8 @@ def record_video(run_dir: str | Path, out: str | Path, episodes: int = 1,
     :param plan: with the run's test-time planner, if it has one (``gsrl eval --policy-only``)
     :param trust_pickle: load SB3's ``model.zip`` of a run without ``model/`` (unpickles it;
         :func:`gsrl.evaluate.load_run`)
+    :param test_time: test-time keys to play with instead of the run's
+        (:data:`gsrl.evaluate.TEST_TIME_KEYS`)
     :raises ConfigError: bad input (not a run, unknown format, missing writer, an overlay the
         env or run does not have, a MuJoCo env that cannot render offscreen)
     """
@@ -564,7 +567,7 @@ def record_video(run_dir: str | Path, out: str | Path, episodes: int = 1,
     run = load_run(run_dir, episodes=episodes, seed=seed,
                    env_kwargs={**video_render_kwargs(config.env), **(env_kwargs or {})},
                    wrap=lambda env: _FrameRecorder(env, recording), plan=plan,
-                   trust_pickle=trust_pickle)
+                   trust_pickle=trust_pickle, test_time=test_time)
     env = run.eval_env
     inner = dummy_of(env).envs[0]
     recording.max_steps = getattr(inner.spec, "max_episode_steps", None)
