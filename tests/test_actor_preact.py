@@ -6,17 +6,18 @@ import pytest
 import torch as th
 
 from gsrl.config import TrainConfig, apply_overrides
-from gsrl.sb3.her_update import actor_outputs, preact_penalty
+from gsrl.sb3.her_update import actor_outputs, collapsed, preact_penalty
 from gsrl.train import build_agent
 
 
-def _model(weight: float, margin: float = 0.0):  # type: ignore[no-untyped-def]
+def _model(weight: float, margin: float = 0.0,  # type: ignore[no-untyped-def]
+           when: str = "always", lr: float = 0.01):
     config = apply_overrides(TrainConfig(), {
         "algo": "her", "learning_starts": 200, "batch_size": 32, "net_arch": [32, 32],
         "gradient_steps": 2, "progress_bar": False, "threads": 1, "normalize": False,
         "target_clip": False, "action_l2": 0.0, "action_preact_l2": weight,
-        "action_preact_margin": margin,
-        "learning_rate": 0.01, "seed": 0}).validate()
+        "action_preact_margin": margin, "action_preact_when": when,
+        "learning_rate": lr, "seed": 0}).validate()
     return build_agent(config).model
 
 
@@ -45,10 +46,10 @@ def test_the_margin_penalises_only_the_excess_magnitude() -> None:
     th.testing.assert_close(grad_in.grad, th.tensor([[0.0, -0.25], [0.5, 0.0]]))
 
 
-def _saturated_then_trained(weight: float, margin: float = 0.0) -> float:
+def _saturated_then_trained(weight: float, margin: float = 0.0, when: str = "always") -> float:
     """Mean ``|u|`` of an actor whose last layer's bias was set to 20 (tanh saturated in every
     state), after 50 gradient steps (Adam 0.01)."""
-    model = _model(weight, margin)
+    model = _model(weight, margin, when)
     model.learn(400)
     with th.no_grad():
         model.actor.mu[-2].bias.fill_(20.0)
@@ -70,3 +71,37 @@ def test_with_a_margin_a_saturated_actor_comes_back_towards_the_margin() -> None
     """With margin 2 the penalty pulls the saturated actor back towards ``|u| = 2``, where
     tanh has a gradient again."""
     assert _saturated_then_trained(1.0, margin=2.0) < 7.0
+
+
+def test_a_collapsed_batch_is_one_saturated_action_whatever_the_state() -> None:
+    one_corner = th.tensor([[0.99, -0.97], [0.98, -0.99], [0.97, -0.98]])
+    assert float(collapsed(one_corner)) == 1.0
+    # saturated, but each state its own corner (a healthy bang-bang actor): std ~1
+    corners = th.tensor([[0.99, -0.97], [-0.98, 0.99], [0.97, 0.98], [-0.99, -0.99]])
+    assert float(collapsed(corners)) == 0.0
+    # the same action everywhere, but not saturated (a fresh actor near 0): mean |a| 0.05
+    assert float(collapsed(th.full((4, 2), 0.05))) == 0.0
+    # mean |a| 0.89 is not above 0.9
+    assert float(collapsed(th.full((4, 2), 0.89))) == 0.0
+    assert float(collapsed(th.full((4, 2), -0.91))) == 1.0
+
+
+def test_the_collapsed_gate_penalises_a_collapsed_actor_and_leaves_a_healthy_one_alone(
+) -> None:
+    """With action_preact_when=collapsed the saturated actor (bias 20: one corner action
+    everywhere) recovers as with the penalty always on; a healthy actor's updates are those
+    without any penalty, to the last parameter."""
+    assert _saturated_then_trained(1.0, when="collapsed") < 5.0
+
+    def trained(weight: float, when: str) -> tuple[list[th.Tensor], float | None]:
+        model = _model(weight, when=when, lr=1e-3)
+        model.learn(400)
+        model.train(20, 32)
+        return ([p.detach().clone() for p in model.actor.parameters()],
+                model.logger.name_to_value.get("train/preact_on"))
+
+    gated, share = trained(1.0, "collapsed")
+    plain, none = trained(0.0, "always")
+    assert share == 0.0 and none is None       # logged with the gate only: never on here
+    for a, b in zip(gated, plain, strict=True):
+        th.testing.assert_close(a, b, rtol=0, atol=0)

@@ -254,6 +254,11 @@ class TrainConfig:
         "beyond the paper: action_preact_l2 penalises only the part of a pre-tanh output's "
         "magnitude beyond this margin, so actions up to tanh(margin) cost nothing (0 = the "
         "whole output)")
+    action_preact_when: Literal["always", "collapsed"] = key("always", help=
+        "beyond the paper: when action_preact_l2 applies: always, or only on the updates whose "
+        "batch of actions is one saturated action whatever the state and goal (a collapsed "
+        "actor: mean |a| > 0.9 and the actions' spread over the batch, std averaged over the "
+        "action dimensions, < 0.1); a healthy actor's update is then SB3's")
     n_sampled_goal: int = key(4, ge=1, help=
         "HER virtual goals per real transition (4 -> relabel probability 0.8, F.3)")
     goal_selection_strategy: Literal["future", "final", "episode"] = key("future", help=

@@ -240,6 +240,7 @@ def make_model(config: TrainConfig, env: VecEnv,
         extra = {"action_l2": float(config.action_l2 or 0.0),
                  "action_preact_l2": float(config.action_preact_l2),
                  "action_preact_margin": float(config.action_preact_margin),
+                 "action_preact_when": config.action_preact_when,
                  "target_bounds": return_bounds(reward_levels, config.gamma)
                  if config.target_clip else None,
                  "target_update": config.target_update,

@@ -31,6 +31,11 @@ has no gradient where ``tanh`` saturates; this one has, so an actor whose output
 ``+-1`` whatever the state and goal is pulled back into the range where ``Q`` can steer it.
 With ``action_preact_margin`` ``m`` > 0 only the part of ``|u|`` beyond ``m`` is penalised,
 ``mean(max(|u| - m, 0)^2)``: actions up to ``tanh(m)`` cost nothing, deep saturation does.
+With ``action_preact_when="collapsed"`` the penalty applies only on the updates whose batch of
+actions is a collapsed actor's, one saturated action whatever the state and goal
+(:func:`collapsed`); ``train/preact_on`` logs the share of actor updates it applied to. On the
+rooms maze a raw-input actor collapses to one corner action and its map freezes; a healthy
+actor's batch spreads its actions over the state and goal, so its updates stay SB3's.
 
 and, as an option, the HER code's schedule of the target networks: ``target_update="phase"``
 moves them once, after the phase's last gradient step (its ``update_target_net()`` after
@@ -113,6 +118,22 @@ def actor_outputs(mu: th.nn.Module, obs: th.Tensor) -> tuple[th.Tensor, th.Tenso
         u = mu[:-1](obs)
         return th.tanh(u), u
     return mu(obs), None
+
+
+COLLAPSED_ABS = 0.9
+"""A batch of actions whose mean ``|a|`` is above this is saturated (:func:`collapsed`)."""
+COLLAPSED_STD = 0.1
+"""... and one whose spread over the batch (std, averaged over the action dimensions) is below
+this is the same action everywhere."""
+
+
+def collapsed(actions: th.Tensor) -> th.Tensor:
+    """``1.0`` when a batch of actions ``(n, action_dim)`` in [-1, 1] is one saturated action
+    whatever the state and goal (mean ``|a|`` > :data:`COLLAPSED_ABS` and the mean over the
+    action dimensions of the batch std < :data:`COLLAPSED_STD`), else ``0.0``; a 0-d float
+    tensor on the actions' device, without gradient (no host sync)."""
+    a = actions.detach()
+    return ((a.abs().mean() > COLLAPSED_ABS) & (a.std(dim=0).mean() < COLLAPSED_STD)).float()
 
 
 def preact_penalty(preact: th.Tensor, weight: float, margin: float = 0.0) -> th.Tensor:
@@ -198,6 +219,8 @@ class HERUpdateMixin:
     :param action_l2: weight of the actor's action L2 penalty; 0: none
     :param action_preact_l2: weight of the penalty on the actor's pre-tanh outputs; 0: none
     :param action_preact_margin: ``|u|`` up to this is not penalised (:func:`preact_penalty`)
+    :param action_preact_when: ``"always"``, or ``"collapsed"``: only on the updates whose
+        batch of actions is :func:`collapsed`
     :param target_update: ``"step"``: Polyak-average the target networks after every actor
         update (SB3); ``"phase"``: once per ``train()`` call, after its last gradient step (the
         HER code's ``update_target_net()`` once per cycle)
@@ -210,9 +233,13 @@ class HERUpdateMixin:
 
     def __init__(self, *args: Any, target_bounds: tuple[float, float] | None = None,
                  action_l2: float = 0.0, action_preact_l2: float = 0.0,
-                 action_preact_margin: float = 0.0, target_update: str = "step",
+                 action_preact_margin: float = 0.0, action_preact_when: str = "always",
+                 target_update: str = "step",
                  imitation: float = 0.0, imitation_filter: str = "q",
                  absorbing_terminals: bool = False, **kwargs: Any):
+        if action_preact_when not in ("always", "collapsed"):
+            raise ValueError(f"action_preact_when={action_preact_when!r}: always or collapsed")
+        self.action_preact_when = action_preact_when
         if target_update not in ("step", "phase"):
             raise ValueError(f"target_update={target_update!r}: step or phase")
         if imitation_filter not in ("q", "none"):
@@ -282,6 +309,7 @@ class HERUpdateMixin:
         actor_losses: list[th.Tensor] = []
         bound_cuts: list[th.Tensor] = []
         imitation_kept: list[th.Tensor] = []
+        preact_on: list[th.Tensor] = []
         for _ in range(gradient_steps):
             self._n_updates += 1  # type: ignore[attr-defined]
             data = self.replay_buffer.sample(  # type: ignore[attr-defined]
@@ -328,8 +356,13 @@ class HERUpdateMixin:
                 q_pi = critic.q_networks[0](th.cat([obs, pi], dim=1))
                 actor_loss = actor_objective(q_pi, pi, self.action_l2)
                 if preact is not None:
-                    actor_loss = actor_loss + preact_penalty(preact, self.action_preact_l2,
-                                                             self.action_preact_margin)
+                    penalty = preact_penalty(preact, self.action_preact_l2,
+                                             self.action_preact_margin)
+                    if self.action_preact_when == "collapsed":
+                        gate = collapsed(pi)
+                        preact_on.append(gate)
+                        penalty = gate * penalty
+                    actor_loss = actor_loss + penalty
                 if self.imitation > 0:
                     relabelled = getattr(data, "relabelled", None)
                     if relabelled is None:
@@ -367,4 +400,7 @@ class HERUpdateMixin:
         if imitation_kept:
             self.logger.record("train/imitation_kept",  # type: ignore[attr-defined]
                                float(th.stack(imitation_kept).mean()))
+        if preact_on:
+            self.logger.record("train/preact_on",  # type: ignore[attr-defined]
+                               float(th.stack(preact_on).mean()))
 
