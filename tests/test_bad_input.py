@@ -112,6 +112,7 @@ CHOICES = {
     "goal_selection_strategy": ("future", "final", "episode"),
     "target_update": ("step", "phase"), "input_scale": ("none", "bounds"),
     "value_bound": ("none", "map"), "imitation_filter": ("q", "none"),
+    "action_preact_when": ("always", "collapsed"),
     "recipe": ("default", "paper"), "gsrl.method": ("default", "paper"),
     "gsrl.variant": ("", "NOGroup", "UNCERT2", "UNCERT3", "UNCERT4", "NEIGH3", "DISCRETE10",
                      "DISCRETE20", "DISCRETE30", "ALL", "RELATED", "paper", "deep"),
