@@ -123,7 +123,7 @@ def test_waypoints_train_and_evaluate_on_the_graph(tmp_path: Path) -> None:
 
     config = build_config(None, [*TINY, "env=PointMaze-U-Far", "algo=gsrl",
                                  "gsrl.waypoint_hops=3", "gsrl.eval_waypoints=true",
-                                 "gsrl.route_clearance=2"])
+                                 "gsrl.route_clearance=2", "gsrl.route_clearance_radius=2"])
     result = train(config, tmp_path / "run", echo=False)
     rows = _rows(result.run_dir)
     assert _last(rows, "goal/waypoint_steps") > 0          # the far goal: waypoints shown
@@ -132,14 +132,14 @@ def test_waypoints_train_and_evaluate_on_the_graph(tmp_path: Path) -> None:
     while hasattr(env, "env"):
         chain.append(env)
         env = env.env
-    assert [(w.relabel_reward, w.clearance) for w in chain
-            if isinstance(w, WaypointWrapper)] == [(True, 2.0)]
+    assert [(w.relabel_reward, w.clearance, w.radius) for w in chain
+            if isinstance(w, WaypointWrapper)] == [(True, 2.0, 2)]
     from gsrl.evaluate import load_run
 
     loaded = load_run(result.run_dir)
     wrapped = loaded.eval_env.envs[0].env
     assert isinstance(wrapped, WaypointWrapper) and not wrapped.relabel_reward
-    assert wrapped.clearance == 2.0
+    assert (wrapped.clearance, wrapped.radius) == (2.0, 2)
     # evaluated with other test-time keys than the run's, as `gsrl eval --set` does
     other = load_run(result.run_dir, test_time={"gsrl.route_clearance": "0",
                                                 "gsrl.eval_waypoint_patience": "7"})

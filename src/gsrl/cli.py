@@ -178,6 +178,7 @@ def eval_(
                                                    "gsrl.eval_waypoints, "
                                                    "gsrl.eval_waypoint_patience, "
                                                    "gsrl.waypoint_hops, gsrl.route_clearance, "
+                                                   "gsrl.route_clearance_radius, "
                                                    "map.eval_planner, eval_episode_steps "
                                                    "(repeatable)")] = None,
 ) -> None:

@@ -73,6 +73,20 @@ def test_clearance_costs_count_the_unmapped_neighbours_by_hand() -> None:
         clearance_costs([0], (4, 4), -1.0)
 
 
+def test_a_wider_clearance_box_is_cheapest_on_the_corridors_centre_line() -> None:
+    """A corridor of 5 cells, 1-5 of a 7-cell line (0 and 6 walls); radius 2: the 4 cells
+    within 2 of each."""
+    costs = clearance_costs([1, 2, 3, 4, 5], (7,), 1.0, radius=2)
+    # cell 1: -1 (beyond the edge), 0, 2, 3 -> 2 of 4 mapped; cell 2: 0, 1, 3, 4 -> 3 of 4;
+    # cell 3: 1, 2, 4, 5 -> all mapped
+    assert costs == {1: 0.5, 2: 0.25, 3: 0.0, 4: 0.25, 5: 0.5}
+    # radius 1 in 1-D: the 2 neighbours; every inner cell has both mapped
+    assert clearance_costs([1, 2, 3, 4, 5], (7,), 1.0) == {1: 0.5, 2: 0.0, 3: 0.0, 4: 0.0,
+                                                           5: 0.5}
+    with pytest.raises(ValueError, match="radius"):
+        clearance_costs([1], (7,), 1.0, radius=0)
+
+
 def test_costs_route_along_the_open_way_when_it_is_not_much_longer() -> None:
     """Two ways 0 -> 3: along a wall 0 -> 1 -> 2 -> 3 (3 hops, cells 1 and 2 cost 1 extra
     each) and in the open 0 -> 4 -> 5 -> 6 -> 3 (4 hops, free)."""

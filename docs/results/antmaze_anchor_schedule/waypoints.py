@@ -14,7 +14,8 @@ something told it the way. "The map's waypoints, patience P": GSRL's test-time p
 transition graph (GSRL's map, or HER's passive one), ``gsrl.waypoint_hops`` hops apart, each
 given up after P steps without reaching it (``gsrl.eval_waypoint_patience``; 0 = never), along
 the fewest hops or, with ``--clearance C``, the map's cheapest way with a cell along a wall
-costing up to ``C`` extra hops (``gsrl.route_clearance``).
+costing up to ``C`` extra hops (``gsrl.route_clearance``), its surroundings counted within
+``--radius`` cells (``gsrl.route_clearance_radius``).
 """
 
 from __future__ import annotations
@@ -92,6 +93,8 @@ def main() -> None:
                         help="waypoint spacings to try (default: the run's gsrl.waypoint_hops)")
     parser.add_argument("--clearance", type=float, nargs="*", default=[0.0],
                         help="route clearances to try (gsrl.route_clearance; 0: fewest hops)")
+    parser.add_argument("--radius", type=int, nargs="*", default=[1],
+                        help="clearance radii to try, in cells (gsrl.route_clearance_radius)")
     parser.add_argument("--seed", type=int, default=1000, help="first episode's seed")
     args = parser.parse_args()
     name, config, model, norm = load_policy(args.run)
@@ -103,11 +106,12 @@ def main() -> None:
     print("| --- | --- | --- | --- |")
     rows = [("the goal alone", (), None),
             ("hand waypoints round the wall", ROUTE, None)]
+    settings = [(c, r) for c in args.clearance for r in (args.radius if c else [1])]
     rows += [(f"the map's waypoints, {h} hops apart, patience {p}"
-              + (f", clearance {c:g}" if c else ""), (),
-              lambda env, h=h, p=p, c=c: WaypointWrapper(env, feed, h, relabel_reward=False,
-                                                         patience=p, clearance=c))
-             for c in args.clearance for h in spacings for p in args.patience]
+              + (f", clearance {c:g} within {r}" if c else ""), (),
+              lambda env, h=h, p=p, c=c, r=r: WaypointWrapper(
+                  env, feed, h, relabel_reward=False, patience=p, clearance=c, radius=r))
+             for c, r in settings for h in spacings for p in args.patience]
     for label, route, planner in rows:
         out = [play(config, model, norm, args.seed + e, route, args.switch, planner)
                for e in range(args.episodes)]

@@ -152,6 +152,10 @@ class GSRLConfig:
         "beyond the paper, with waypoint_hops > 0: the waypoints' route (training and test "
         "time) is the map's cheapest way, a cell costing 1 + this x the share of its grid "
         "neighbours not on the map, so it keeps off the cells along walls; 0 = the fewest hops")
+    route_clearance_radius: int = key(1, ge=1, help=
+        "with route_clearance: the neighbours counted are the cells within this many cells in "
+        "every dimension (1: the 3^d - 1 adjacent ones; about half a corridor's width in cells "
+        "keeps the route on its centre line)")
     eval_waypoints: bool = key(UNSET, help=
         "beyond the paper: evaluation plans on the graph too (test-time waypoints towards the "
         "real target, as MAP plans at test time; needs waypoint_hops > 0); false = the policy "

@@ -28,7 +28,6 @@ Pure Python over :class:`~gsrl.core.graph.TransitionGraph` (and numpy for the co
 from __future__ import annotations
 
 import heapq
-import itertools
 from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
@@ -38,33 +37,45 @@ from gsrl.core.graph import TransitionGraph
 __all__ = ["GraphRoute", "clearance_costs"]
 
 
-def clearance_costs(nodes: Iterable[int], shape: Sequence[int],
-                    weight: float) -> dict[int, float]:
-    """Each node's extra cost for a route through it: ``weight`` x the share of its grid
-    neighbours (the ``3^d - 1`` cells around it; those beyond the grid's edge included) that
-    are not on the map.
+def clearance_costs(nodes: Iterable[int], shape: Sequence[int], weight: float,
+                    radius: int = 1) -> dict[int, float]:
+    """Each node's extra cost for a route through it: ``weight`` x the share of the cells
+    around it, within ``radius`` cells in every dimension (the ``(2 radius + 1)^d - 1`` cells
+    of that box, those beyond the grid's edge included), that are not on the map.
+
+    In a corridor ``w`` cells wide a radius of about ``w / 2`` makes the share smallest on its
+    centre line; radius 1 only marks the cells along a wall.
 
     :param nodes: the map's cells (flat ids of a grid of ``shape``, C order, as
         :class:`~gsrl.core.discretiser.UniformDiscretiser` numbers them)
     :param shape: cells per dimension
-    :param weight: the cost of a cell none of whose neighbours is mapped, ``>= 0``
+    :param weight: the cost of a cell none of whose surrounding cells is mapped, ``>= 0``
+    :param radius: the box's half-width in cells, ``>= 1``
     :returns: ``{node: cost}``
     """
     if weight < 0:
         raise ValueError(f"clearance weight must be >= 0, got {weight}")
+    if radius < 1:
+        raise ValueError(f"clearance radius must be >= 1 cell, got {radius}")
     ids = np.asarray(list(nodes), dtype=np.int64)
     dims = tuple(int(k) for k in shape)
     if ids.size == 0:
         return {}
-    idx = np.stack(np.unravel_index(ids, dims), axis=-1)                  # (n, d)
-    offsets = np.array([o for o in itertools.product((-1, 0, 1), repeat=len(dims))
-                        if any(o)], dtype=np.int64)                         # (3^d - 1, d)
-    around = idx[:, None, :] + offsets[None]                                # (n, m, d)
-    inside = ((around >= 0) & (around < np.array(dims))).all(-1)           # (n, m)
-    flat = np.ravel_multi_index(tuple(np.clip(around, 0, np.array(dims) - 1).transpose(2, 0, 1)),
-                                dims)
-    mapped = np.isin(flat, ids) & inside
-    unmapped = 1.0 - mapped.mean(axis=1)
+    r = int(radius)
+    mapped = np.zeros(dims, dtype=np.int64)
+    mapped[np.unravel_index(ids, dims)] = 1
+    counts = np.pad(mapped, r)             # beyond the edge: unmapped
+    for axis in range(len(dims)):          # box sums, one axis at a time
+        c = np.cumsum(counts, axis=axis)
+        c = np.concatenate([np.zeros_like(c.take([0], axis=axis)), c], axis=axis)
+        n = counts.shape[axis]
+        hi = np.minimum(np.arange(n) + r + 1, n)
+        lo = np.maximum(np.arange(n) - r, 0)
+        counts = c.take(hi, axis=axis) - c.take(lo, axis=axis)
+    inner = tuple(slice(r, r + k) for k in dims)
+    box = (2 * r + 1) ** len(dims) - 1
+    around = counts[inner][np.unravel_index(ids, dims)] - 1      # mapped cells around, not itself
+    unmapped = 1.0 - around / box
     return {int(v): float(weight * u) for v, u in zip(ids.tolist(), unmapped, strict=True)}
 
 

@@ -242,8 +242,8 @@ class WaypointWrapper(gym.Wrapper):
 
     With ``clearance`` > 0 (``gsrl.route_clearance``) the route is the cheapest way on the map
     rather than the fewest hops, a cell costing ``1 + clearance x`` the share of its grid
-    neighbours not on the map (:func:`~gsrl.core.waypoints.clearance_costs`): it keeps off
-    the cells along walls.
+    neighbours (within ``radius`` cells) not on the map
+    (:func:`~gsrl.core.waypoints.clearance_costs`): it keeps off the cells along walls.
 
     :param env: the behaviour-goal wrapper (training) or an evaluation env
     :param feed: the graph feed shared with the proposer (only read here)
@@ -258,16 +258,19 @@ class WaypointWrapper(gym.Wrapper):
         transitions stored for the target (above)
     :param clearance: the route's cost of a cell with no mapped neighbour, beyond its hop
         (0: the fewest hops)
+    :param radius: the neighbours counted for the clearance: within this many cells
     """
 
     def __init__(self, env: gym.Env, feed: GraphFeed, hops: int, relabel_reward: bool = True,
                  to_target: bool = True, patience: int = 0,
                  behaviour: BehaviourGoalWrapper | None = None, store_target: bool = False,
-                 clearance: float = 0.0):
+                 clearance: float = 0.0, radius: int = 1):
         super().__init__(env)
-        if clearance < 0:
-            raise ValueError(f"route clearance must be >= 0, got {clearance}")
+        if clearance < 0 or radius < 1:
+            raise ValueError(f"route clearance must be >= 0 and its radius >= 1 cell, got "
+                             f"{clearance} and {radius}")
         self.clearance = float(clearance)
+        self.radius = int(radius)
         if (store_target or not to_target) and behaviour is None:
             raise ValueError("to_target=False and store_target=True need the behaviour-goal "
                              "wrapper (behaviour=...)")
@@ -302,7 +305,7 @@ class WaypointWrapper(gym.Wrapper):
             from gsrl.core.waypoints import clearance_costs
 
             costs = clearance_costs(self.feed.graph.nodes().tolist(),
-                                    self.feed.discretiser.bins, self.clearance)
+                                    self.feed.discretiser.bins, self.clearance, self.radius)
         self.route.start(start, goal_cell, costs)
         self._aim(start)
         return self._with_waypoint(obs), info

@@ -35,15 +35,17 @@ class Waypoints(Part):
     :param to_target: also give waypoints when the behaviour goal is the real target
     :param store_target: give them then, and store those episodes for the real target
     :param clearance: ``gsrl.route_clearance``, the route's cost of a cell along a wall
+    :param radius: ``gsrl.route_clearance_radius``, in cells
     """
 
     key = "gsrl.waypoint_hops"
 
     def __init__(self, hops: int, to_target: bool = True, store_target: bool = False,
-                 clearance: float = 0.0):
+                 clearance: float = 0.0, radius: int = 1):
         if hops < 1:
             raise ValueError(f"waypoint_hops must be >= 1 to give waypoints, got {hops}")
         self.clearance = float(clearance)
+        self.radius = int(radius)
         self.hops = int(hops)
         self.to_target = bool(to_target)
         self.store_target = bool(store_target)
@@ -54,7 +56,7 @@ class Waypoints(Part):
         if g.waypoint_hops < 1:
             return None
         return cls(g.waypoint_hops, g.waypoints_to_target, store_target=g.target_route,
-                   clearance=g.route_clearance)
+                   clearance=g.route_clearance, radius=g.route_clearance_radius)
 
     def wrap_train(self, env: gym.Env, behaviour: BehaviourGoalWrapper) -> gym.Env:
         from gsrl.sb3.wrappers import WaypointWrapper
@@ -62,4 +64,4 @@ class Waypoints(Part):
         assert behaviour.feed is not None, "waypoints need the graph feed"
         return WaypointWrapper(env, behaviour.feed, self.hops, to_target=self.to_target,
                                behaviour=behaviour, store_target=self.store_target,
-                               clearance=self.clearance)
+                               clearance=self.clearance, radius=self.radius)
