@@ -33,7 +33,8 @@ With ``action_preact_margin`` ``m`` > 0 only the part of ``|u|`` beyond ``m`` is
 ``mean(max(|u| - m, 0)^2)``: actions up to ``tanh(m)`` cost nothing, deep saturation does.
 With ``action_preact_when="collapsed"`` the penalty applies only on the updates whose batch of
 actions is a collapsed actor's, one saturated action whatever the state and goal
-(:func:`collapsed`); ``train/preact_on`` logs the share of actor updates it applied to. On the
+(:func:`collapsed`); ``train/preact_on`` logs the share of actor updates it applied to (between
+two dumps of the log). On the
 rooms maze a raw-input actor collapses to one corner action and its map freezes; a healthy
 actor's batch spreads its actions over the state and goal, so its updates stay SB3's.
 
@@ -400,7 +401,7 @@ class HERUpdateMixin:
         if imitation_kept:
             self.logger.record("train/imitation_kept",  # type: ignore[attr-defined]
                                float(th.stack(imitation_kept).mean()))
-        if preact_on:
-            self.logger.record("train/preact_on",  # type: ignore[attr-defined]
-                               float(th.stack(preact_on).mean()))
+        if preact_on:   # averaged over every update phase between two dumps of the log
+            self.logger.record_mean("train/preact_on",  # type: ignore[attr-defined]
+                                    float(th.stack(preact_on).mean()))
 
