@@ -142,20 +142,17 @@ class GraphRoute:
             cell = self._next(cell)
         return cell
 
-    def _near(self, cell: int) -> bool:
-        """Within ``hops`` hops of the goal along the distance field."""
-        if not self.costs:
-            return self.to_goal[cell] <= self.hops
-        return self.to_goal[self.descend(cell, self.hops)] == 0
-
     def waypoint(self, cell: int) -> int | None:
         """The cell to aim at from ``cell``, or ``None`` for the behaviour goal itself."""
         dist = self.to_goal
         cell = int(cell)
         if cell not in dist:                 # no route known from here: keep the aim
             return self.aim
-        if self.aim is None and self._near(cell):
-            return None                      # near the goal: the goal itself from now on
-        if self.aim is None or dist[cell] <= dist[self.aim]:
-            self.aim = None if self._near(cell) else self.descend(cell, self.hops)
+        if self.aim is not None and dist[cell] > dist[self.aim]:
+            return self.aim                  # not yet as near the goal as the waypoint
+        if self.costs:                       # near = the goal within `hops` steps down the field
+            ahead = self.descend(cell, self.hops)
+            self.aim = None if dist[ahead] == 0 else ahead
+        else:                                # near = within `hops` hops (the field is hops)
+            self.aim = None if dist[cell] <= self.hops else self.descend(cell, self.hops)
         return self.aim
