@@ -70,6 +70,7 @@ RANGES: dict[str, tuple[float | None, bool, float | None, bool]] = {
     "gsrl.eval_waypoint_patience": (0, False, None, False),
     "gsrl.route_clearance": (0, False, None, False),
     "gsrl.route_clearance_radius": (1, False, None, False),
+    "gsrl.waypoint_reach": (0, False, None, False),
     "gsrl.selector_lr": (0, True, None, False), "gsrl.selector_l2": (0, False, None, False),
     "gsrl.selector_embed_dim": (1, False, None, False),
     "gsrl.selector_hidden": (1, False, None, False),

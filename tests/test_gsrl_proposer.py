@@ -24,7 +24,7 @@ from gsrl.proposers.parts.reach import HopReach
 from gsrl.proposers.parts.target_share import TargetShare
 from gsrl.sb3.wrappers import BehaviourGoalWrapper
 from gsrl.selector import GroupSelector
-from maze_walks import FixedGoal
+from maze_walks import FixedGoal, u_far_walked_feed
 
 TARGET = np.array([14.5, 0.5], dtype=np.float32)
 FAVOURITE = np.array([2.5, 0.5])
@@ -353,3 +353,37 @@ def test_a_waypoint_not_reached_within_the_patience_ends_the_route() -> None:
     assert all(np.allclose(g, target) for g in seen[2:])
     env.reset(seed=0)                                   # a new episode plans again
     assert env.route.aim is not None
+
+
+def test_waypoint_reach_hands_out_fixed_waypoints_each_passed_near_it() -> None:
+    """gsrl.waypoint_reach=0.2 on U-Far's walked graph (4 hops apart): a point steered at what
+    it is shown sees the walk's cells every 4 hops from the first waypoint, in order, then the
+    target; each changes only once the point is within 0.2 of it (the graph rule changes it
+    on entering its cell, 0.22-0.47 away here)."""
+    from gsrl.sb3.wrappers import WaypointWrapper
+
+    start = make_env("PointMaze-U-Far").reset(seed=0)[0]["achieved_goal"]   # in cell (2, 2)
+    feed = u_far_walked_feed(start.astype(np.float64))
+    env = WaypointWrapper(make_env("PointMaze-U-Far"), feed, hops=4, relabel_reward=False,
+                          reach=0.2)
+    obs, _ = env.reset(seed=0)
+    shown, near_when_changed, near_when_kept = [obs["desired_goal"].copy()], [], []
+    for _ in range(150):                                   # at 0.3 per step
+        aim = obs["desired_goal"].copy()
+        way = aim - obs["achieved_goal"]
+        obs, *_ = env.step((0.3 * way / max(float(np.linalg.norm(way)), 0.3)).astype(np.float32))
+        near = float(np.linalg.norm(obs["achieved_goal"] - aim)) <= 0.2
+        if np.allclose(obs["desired_goal"], aim):
+            if len(shown) < 8:                             # kept a waypoint, not the target
+                near_when_kept.append(near)
+        else:
+            near_when_changed.append(near)
+            shown.append(obs["desired_goal"].copy())
+    expected = [(6.5, 2.5), (10.5, 2.5), (12.5, 4.5), (12.5, 8.5), (12.5, 12.5), (8.5, 12.5),
+                (4.5, 12.5), (2.5, 12.5)]                  # the last: the target itself
+    np.testing.assert_allclose(shown, expected)
+    assert all(near_when_changed) and len(near_when_changed) == 7
+    assert near_when_kept and not any(near_when_kept)   # a waypoint kept: not yet near it
+    with pytest.raises(ValueError, match="reach"):
+        WaypointWrapper(make_env("PointMaze-U-Far"), feed, hops=4, relabel_reward=False,
+                        reach=float("nan"))

@@ -142,10 +142,12 @@ def test_waypoints_train_and_evaluate_on_the_graph(tmp_path: Path) -> None:
     assert (wrapped.clearance, wrapped.radius) == (2.0, 2)
     # evaluated with other test-time keys than the run's, as `gsrl eval --set` does
     other = load_run(result.run_dir, test_time={"gsrl.route_clearance": "0",
-                                                "gsrl.eval_waypoint_patience": "7"})
+                                                "gsrl.eval_waypoint_patience": "7",
+                                                "gsrl.waypoint_reach": "1.5"})
     replanned = other.eval_env.envs[0].env
     assert isinstance(replanned, WaypointWrapper)
-    assert (replanned.clearance, replanned.patience) == (0.0, 7)
+    assert (replanned.clearance, replanned.patience, replanned.reach) == (0.0, 7, 1.5)
+    assert wrapped.reach == 0.0
     with pytest.raises(ConfigError, match="test-time keys"):
         load_run(result.run_dir, test_time={"gamma": "0.9"})
     assert wrapped.feed.graph.n_nodes == _last(rows, "graph/nodes")

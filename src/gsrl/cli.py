@@ -179,6 +179,7 @@ def eval_(
                                                    "gsrl.eval_waypoint_patience, "
                                                    "gsrl.waypoint_hops, gsrl.route_clearance, "
                                                    "gsrl.route_clearance_radius, "
+                                                   "gsrl.waypoint_reach, "
                                                    "map.eval_planner, eval_episode_steps "
                                                    "(repeatable)")] = None,
 ) -> None:

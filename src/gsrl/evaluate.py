@@ -106,8 +106,8 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
 
 
 TEST_TIME_KEYS = ("gsrl.eval_waypoints", "gsrl.eval_waypoint_patience", "gsrl.waypoint_hops",
-                  "gsrl.route_clearance", "gsrl.route_clearance_radius", "map.eval_planner",
-                  "eval_episode_steps")
+                  "gsrl.route_clearance", "gsrl.route_clearance_radius", "gsrl.waypoint_reach",
+                  "map.eval_planner", "eval_episode_steps")
 """Config keys ``gsrl eval --set`` may change: what the evaluation plans and how long its
 episodes are, nothing the trained networks depend on."""
 

@@ -44,6 +44,21 @@ def test_waypoints_lead_down_the_field_and_move_on_only_once_reached() -> None:
     assert route.waypoint(2) == 5                  # strayed 9 hops away: aim again
 
 
+def test_advance_moves_the_aim_on_from_the_aim_itself() -> None:
+    route = GraphRoute(_corridor(12), hops=3)
+    route.start(0, 11)
+    assert route.aim == 6
+    assert route.advance() == 9                    # from 6, not from the agent: 6 -> 7 -> 8 -> 9
+    assert route.advance() is None                 # 9 is 2 hops from 11: the goal itself
+    assert route.advance() is None
+    route.start(20, 11)                            # 20 -> 5 -> 6 -> 7: 7 hops to go
+    assert route.aim == 7 and route.advance() == 10     # 7 is 4 hops away: 7 -> 8 -> 9 -> 10
+    assert route.advance() is None
+    # with costs the same rule as waypoint(): the goal once it lies within `hops` steps down
+    route.start(0, 11, costs={7: 5.0})
+    assert route.aim == 6 and route.advance() == 9
+
+
 def test_cells_outside_the_field_keep_the_aim_and_no_route_means_the_goal() -> None:
     g = _corridor(12)
     route = GraphRoute(g, hops=3)

@@ -15,7 +15,9 @@ transition graph (GSRL's map, or HER's passive one), ``gsrl.waypoint_hops`` hops
 given up after P steps without reaching it (``gsrl.eval_waypoint_patience``; 0 = never), along
 the fewest hops or, with ``--clearance C``, the map's cheapest way with a cell along a wall
 costing up to ``C`` extra hops (``gsrl.route_clearance``), its surroundings counted within
-``--radius`` cells (``gsrl.route_clearance_radius``).
+``--radius`` cells (``gsrl.route_clearance_radius``); with ``--reach D`` each of the map's
+waypoints is fixed and passed within ``D`` of it, the next ``hops`` further along the route
+(``gsrl.waypoint_reach``; 0: the graph rule).
 """
 
 from __future__ import annotations
@@ -95,6 +97,8 @@ def main() -> None:
                         help="route clearances to try (gsrl.route_clearance; 0: fewest hops)")
     parser.add_argument("--radius", type=int, nargs="*", default=[1],
                         help="clearance radii to try, in cells (gsrl.route_clearance_radius)")
+    parser.add_argument("--reach", type=float, nargs="*", default=[0.0],
+                        help="waypoint reaches to try (gsrl.waypoint_reach; 0: the graph rule)")
     parser.add_argument("--seed", type=int, default=1000, help="first episode's seed")
     args = parser.parse_args()
     name, config, model, norm = load_policy(args.run)
@@ -108,10 +112,12 @@ def main() -> None:
             ("hand waypoints round the wall", ROUTE, None)]
     settings = [(c, r) for c in args.clearance for r in (args.radius if c else [1])]
     rows += [(f"the map's waypoints, {h} hops apart, patience {p}"
-              + (f", clearance {c:g} within {r}" if c else ""), (),
-              lambda env, h=h, p=p, c=c, r=r: WaypointWrapper(
-                  env, feed, h, relabel_reward=False, patience=p, clearance=c, radius=r))
-             for c, r in settings for h in spacings for p in args.patience]
+              + (f", clearance {c:g} within {r}" if c else "")
+              + (f", each passed within {d:g}" if d else ""), (),
+              lambda env, h=h, p=p, c=c, r=r, d=d: WaypointWrapper(
+                  env, feed, h, relabel_reward=False, patience=p, clearance=c, radius=r,
+                  reach=d))
+             for d in args.reach for c, r in settings for h in spacings for p in args.patience]
     for label, route, planner in rows:
         out = [play(config, model, norm, args.seed + e, route, args.switch, planner)
                for e in range(args.episodes)]

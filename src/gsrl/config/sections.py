@@ -156,6 +156,12 @@ class GSRLConfig:
         "with route_clearance: the neighbours counted are the cells within this many cells in "
         "every dimension (1: the 3^d - 1 adjacent ones; about half a corridor's width in cells "
         "keeps the route on its centre line)")
+    waypoint_reach: float = key(0.0, ge=0.0, help=
+        "beyond the paper, with waypoint_hops > 0: the waypoints (training and test time) are "
+        "fixed when the episode starts, each passed once the achieved goal is within this "
+        "distance of it (goal units), the next waypoint_hops further along the route, as a "
+        "landmark planner hands them out; 0 = a waypoint is passed once the agent's cell is as "
+        "near the goal on the graph as its own")
     eval_waypoints: bool = key(UNSET, help=
         "beyond the paper: evaluation plans on the graph too (test-time waypoints towards the "
         "real target, as MAP plans at test time; needs waypoint_hops > 0); false = the policy "

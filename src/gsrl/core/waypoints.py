@@ -14,7 +14,10 @@ al. 2019) but on GSRL's own transition graph:
   it lands on; the waypoint stays the aim until the agent is at least as close to the goal as
   it (so a stored transition's goal changes once per waypoint, not every step), and a cell the
   episode discovered (not in the field) keeps the current aim;
-- ``None`` means "the behaviour goal itself": within ``hops`` of it, or no route known.
+- ``None`` means "the behaviour goal itself": within ``hops`` of it, or no route known;
+- :meth:`advance` names the waypoint after the current one, ``hops`` further down the field
+  from *it* rather than from the agent, for a route of fixed waypoints each passed by coming
+  near it in goal space (``gsrl.waypoint_reach``; the wrapper judges "near").
 
 With ``costs`` (``gsrl.route_clearance``, :func:`clearance_costs`) the distance field is the
 cheapest way rather than the fewest hops: entering cell ``v`` costs ``1 + costs[v]``, so a route
@@ -141,6 +144,15 @@ class GraphRoute:
                 break
             cell = self._next(cell)
         return cell
+
+    def advance(self) -> int | None:
+        """The next waypoint after the current aim: ``hops`` further down the field from the
+        aim itself (``None``: the goal, when the aim is within ``hops`` of it, or no aim)."""
+        if self.aim is None:
+            return None
+        ahead = self.descend(self.aim, self.hops)
+        self.aim = None if self.to_goal[ahead] == 0 else ahead
+        return self.aim
 
     def waypoint(self, cell: int) -> int | None:
         """The cell to aim at from ``cell``, or ``None`` for the behaviour goal itself."""

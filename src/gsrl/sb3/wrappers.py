@@ -245,6 +245,14 @@ class WaypointWrapper(gym.Wrapper):
     neighbours (within ``radius`` cells) not on the map
     (:func:`~gsrl.core.waypoints.clearance_costs`): it keeps off the cells along walls.
 
+    With ``reach`` > 0 (``gsrl.waypoint_reach``) the waypoints are fixed when the episode
+    starts: the first is chosen as above, and each is passed only once the achieved goal comes
+    within ``reach`` of it (goal units), the next then ``hops`` further along the route from
+    the passed one (:meth:`~gsrl.core.waypoints.GraphRoute.advance`), as a landmark planner
+    hands out its landmarks. The graph rule above passes a waypoint as soon as the agent's
+    cell is as near the goal on the graph as the waypoint's, which on AntMaze-U lets the next
+    aim jump about while the ant turns in a corridor.
+
     :param env: the behaviour-goal wrapper (training) or an evaluation env
     :param feed: the graph feed shared with the proposer (only read here)
     :param hops: how many hops ahead along the path the waypoint is
@@ -259,16 +267,21 @@ class WaypointWrapper(gym.Wrapper):
     :param clearance: the route's cost of a cell with no mapped neighbour, beyond its hop
         (0: the fewest hops)
     :param radius: the neighbours counted for the clearance: within this many cells
+    :param reach: a waypoint is passed within this distance of it (goal units); 0: the graph
+        rule
     """
 
     def __init__(self, env: gym.Env, feed: GraphFeed, hops: int, relabel_reward: bool = True,
                  to_target: bool = True, patience: int = 0,
                  behaviour: BehaviourGoalWrapper | None = None, store_target: bool = False,
-                 clearance: float = 0.0, radius: int = 1):
+                 clearance: float = 0.0, radius: int = 1, reach: float = 0.0):
         super().__init__(env)
         if clearance < 0 or radius < 1:
             raise ValueError(f"route clearance must be >= 0 and its radius >= 1 cell, got "
                              f"{clearance} and {radius}")
+        if not reach >= 0:
+            raise ValueError(f"waypoint reach must be >= 0, got {reach}")
+        self.reach = float(reach)
         self.clearance = float(clearance)
         self.radius = int(radius)
         if (store_target or not to_target) and behaviour is None:
@@ -314,8 +327,15 @@ class WaypointWrapper(gym.Wrapper):
         """This episode's figure for the goal report."""
         return {"goal/waypoint_steps": float(self._waypoint_steps)}
 
-    def _aim(self, cell: int) -> None:
-        waypoint = self.route.waypoint(cell)
+    def _aim(self, cell: int, achieved: np.ndarray | None = None) -> None:
+        """Update the aim from the agent's cell, or with ``reach`` from its achieved goal
+        (``None`` at the episode's start: the first waypoint, by the graph rule)."""
+        if achieved is None:
+            waypoint = self.route.waypoint(cell)
+        elif self._goal is not None and np.linalg.norm(achieved - self._goal) <= self.reach:
+            waypoint = self.route.advance()
+        else:
+            waypoint = self._cell
         if waypoint is not None and waypoint == self._cell and self.patience > 0:
             self._on_aim += 1
             if self._on_aim >= self.patience:   # not reached in time: the goal itself now
@@ -335,7 +355,8 @@ class WaypointWrapper(gym.Wrapper):
             reward = float(self.env.unwrapped.compute_reward(  # type: ignore[attr-defined]
                 obs["achieved_goal"], self._goal.astype(obs["desired_goal"].dtype), info))
         if not (terminated or truncated):
-            self._aim(int(self.feed.discretiser(obs["achieved_goal"])))
+            achieved = np.asarray(obs["achieved_goal"], dtype=np.float64) if self.reach else None
+            self._aim(int(self.feed.discretiser(obs["achieved_goal"])), achieved)
         return self._with_waypoint(obs), float(reward), terminated, truncated, info
 
     def _with_waypoint(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -31,12 +31,14 @@ class EvalWaypoints(Part):
     :param patience: steps allowed per waypoint, 0 = no limit
     :param clearance: ``gsrl.route_clearance``, the route's cost of a cell along a wall
     :param radius: ``gsrl.route_clearance_radius``, in cells
+    :param reach: ``gsrl.waypoint_reach``, goal units (0: the graph rule)
     """
 
     key = "gsrl.eval_waypoints"
     plans_at_test_time = True
 
-    def __init__(self, hops: int, patience: int = 0, clearance: float = 0.0, radius: int = 1):
+    def __init__(self, hops: int, patience: int = 0, clearance: float = 0.0, radius: int = 1,
+                 reach: float = 0.0):
         if hops < 1 or patience < 0:
             raise ValueError(f"test-time waypoints need hops >= 1 and patience >= 0, got "
                              f"{hops} and {patience}")
@@ -44,6 +46,7 @@ class EvalWaypoints(Part):
         self.patience = int(patience)
         self.clearance = float(clearance)
         self.radius = int(radius)
+        self.reach = float(reach)
 
     @classmethod
     def from_config(cls, config: TrainConfig) -> EvalWaypoints | None:
@@ -51,11 +54,11 @@ class EvalWaypoints(Part):
         if not g.eval_waypoints:
             return None
         return cls(g.waypoint_hops, g.eval_waypoint_patience, clearance=g.route_clearance,
-                   radius=g.route_clearance_radius)
+                   radius=g.route_clearance_radius, reach=g.waypoint_reach)
 
     def wrap_eval(self, env: gym.Env, feed: GraphFeed) -> gym.Env:
         from gsrl.sb3.wrappers import WaypointWrapper
 
         return WaypointWrapper(env, feed, self.hops, relabel_reward=False,
                                patience=self.patience, clearance=self.clearance,
-                               radius=self.radius)
+                               radius=self.radius, reach=self.reach)

@@ -36,16 +36,18 @@ class Waypoints(Part):
     :param store_target: give them then, and store those episodes for the real target
     :param clearance: ``gsrl.route_clearance``, the route's cost of a cell along a wall
     :param radius: ``gsrl.route_clearance_radius``, in cells
+    :param reach: ``gsrl.waypoint_reach``, goal units (0: the graph rule)
     """
 
     key = "gsrl.waypoint_hops"
 
     def __init__(self, hops: int, to_target: bool = True, store_target: bool = False,
-                 clearance: float = 0.0, radius: int = 1):
+                 clearance: float = 0.0, radius: int = 1, reach: float = 0.0):
         if hops < 1:
             raise ValueError(f"waypoint_hops must be >= 1 to give waypoints, got {hops}")
         self.clearance = float(clearance)
         self.radius = int(radius)
+        self.reach = float(reach)
         self.hops = int(hops)
         self.to_target = bool(to_target)
         self.store_target = bool(store_target)
@@ -56,7 +58,8 @@ class Waypoints(Part):
         if g.waypoint_hops < 1:
             return None
         return cls(g.waypoint_hops, g.waypoints_to_target, store_target=g.target_route,
-                   clearance=g.route_clearance, radius=g.route_clearance_radius)
+                   clearance=g.route_clearance, radius=g.route_clearance_radius,
+                   reach=g.waypoint_reach)
 
     def wrap_train(self, env: gym.Env, behaviour: BehaviourGoalWrapper) -> gym.Env:
         from gsrl.sb3.wrappers import WaypointWrapper
@@ -64,4 +67,5 @@ class Waypoints(Part):
         assert behaviour.feed is not None, "waypoints need the graph feed"
         return WaypointWrapper(env, behaviour.feed, self.hops, to_target=self.to_target,
                                behaviour=behaviour, store_target=self.store_target,
-                               clearance=self.clearance, radius=self.radius)
+                               clearance=self.clearance, radius=self.radius,
+                               reach=self.reach)
