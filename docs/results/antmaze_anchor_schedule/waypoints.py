@@ -100,6 +100,8 @@ def main() -> None:
     parser.add_argument("--reach", type=float, nargs="*", default=[0.0],
                         help="waypoint reaches to try (gsrl.waypoint_reach; 0: the graph rule)")
     parser.add_argument("--seed", type=int, default=1000, help="first episode's seed")
+    parser.add_argument("--map-only", action="store_true",
+                        help="only the map's waypoints (not the goal alone and the hand route)")
     args = parser.parse_args()
     name, config, model, norm = load_policy(args.run)
     feed = run_graph_feed(args.run)
@@ -108,8 +110,8 @@ def main() -> None:
           f"map of {len(feed.graph)} nodes")
     print("| given | success | final distance to the goal (mean) | hand waypoints passed (mean) |")
     print("| --- | --- | --- | --- |")
-    rows = [("the goal alone", (), None),
-            ("hand waypoints round the wall", ROUTE, None)]
+    rows = [] if args.map_only else [("the goal alone", (), None),
+                                     ("hand waypoints round the wall", ROUTE, None)]
     settings = [(c, r) for c in args.clearance for r in (args.radius if c else [1])]
     rows += [(f"the map's waypoints, {h} hops apart, patience {p}"
               + (f", clearance {c:g} within {r}" if c else "")
