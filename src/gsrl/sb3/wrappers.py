@@ -249,9 +249,8 @@ class WaypointWrapper(gym.Wrapper):
     starts: the first is chosen as above, and each is passed only once the achieved goal comes
     within ``reach`` of it (goal units), the next then ``hops`` further along the route from
     the passed one (:meth:`~gsrl.core.waypoints.GraphRoute.advance`), as a landmark planner
-    hands out its landmarks. The graph rule above passes a waypoint as soon as the agent's
-    cell is as near the goal on the graph as the waypoint's, which on AntMaze-U lets the next
-    aim jump about while the ant turns in a corridor.
+    hands out its landmarks (the hand waypoints that carry AntMaze-U's policy round the wall
+    are fixed and passed within 1.0; docs/implementation_details.md).
 
     :param env: the behaviour-goal wrapper (training) or an evaluation env
     :param feed: the graph feed shared with the proposer (only read here)
