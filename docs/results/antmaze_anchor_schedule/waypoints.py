@@ -124,7 +124,7 @@ def main() -> None:
         out = [play(config, model, norm, args.seed + e, route, args.switch, planner)
                for e in range(args.episodes)]
         passed = f"{np.mean([o[2] for o in out]):.1f}" if route else ""
-        print(f"| {label} | {np.mean([o[0] for o in out]):.1f} | "
+        print(f"| {label} | {np.mean([o[0] for o in out]):.2f} | "
               f"{np.mean([o[1] for o in out]):.2f} | {passed} |")
 
 
