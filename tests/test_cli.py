@@ -92,6 +92,9 @@ def test_eval_set_changes_test_time_keys_only(tiny_run: Path,
                   "eval_episode_steps=3")
     assert p.returncode == 0, p.stderr
     assert p.stdout.startswith("success_rate ")
+    p = gsrl_here(capsys, "eval", str(tiny_run), "--checkpoint", "--episodes", "1", "--set",
+                  "eval_episode_steps=3")            # the newest checkpoint's networks
+    assert p.returncode == 0 and p.stdout.startswith("success_rate "), p.stderr
     for item, needle in (("steps=5", "only the test-time keys"),
                          ("gsrl.eval_waypoint_patience=-1", "eval_waypoint_patience"),
                          ("gsrl.route_clearance", "expected key=value")):

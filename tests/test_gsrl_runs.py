@@ -261,3 +261,46 @@ def test_neighbouring_seeds_evaluate_on_different_tasks() -> None:
     assert evaluation_seed(3, EVAL_STREAM) == evaluation_seed(3, EVAL_STREAM)
     with pytest.raises(ValueError, match="non-negative"):
         evaluation_seed(-1, EVAL_STREAM)
+
+
+def test_eval_of_the_newest_checkpoint_acts_as_the_final_model(tmp_path: Path) -> None:
+    """`gsrl eval --checkpoint`: the checkpoint a run writes when it ends holds its final
+    networks, so the policy loaded from it acts exactly as the final model's (and not as a
+    fresh agent's) on the same input, and its normaliser statistics are the final ones but for
+    the last reset's observation (a checkpoint takes them at the episode's end); without the
+    final model (a run still training) only --checkpoint evaluates the run, and without a
+    checkpoint it is refused."""
+    import shutil
+
+    from gsrl.evaluate import load_run
+    from gsrl.sb3.normalize import find_normaliser, normaliser_state
+    from gsrl.train import build_agent
+
+    config = build_config(None, [*TINY, "env=PointMaze-U-Far", "algo=gsrl", "normalize=true",
+                                 "gsrl.waypoint_hops=3", "gsrl.eval_waypoints=true"])
+    run_dir = train(config, tmp_path / "run", echo=False).run_dir
+    final, from_ckpt = load_run(run_dir), load_run(run_dir, checkpoint=True)
+    obs = final.eval_env.reset()
+
+    def act(loaded) -> np.ndarray:
+        return loaded.model.predict(obs, deterministic=True)[0]
+
+    np.testing.assert_array_equal(act(final), act(from_ckpt))
+    assert not np.array_equal(act(build_agent(config)), act(final))
+    stats = [normaliser_state(find_normaliser(r.eval_env)) for r in (final, from_ckpt)]
+    assert stats[0].keys() == stats[1].keys()
+    for key in stats[0]:
+        np.testing.assert_allclose(stats[1][key], stats[0][key], rtol=0.02, atol=1e-3)
+    assert any(not np.array_equal(stats[1][k], stats[0][k]) for k in stats[0])
+
+    unfinished = tmp_path / "unfinished"
+    shutil.copytree(run_dir, unfinished)
+    shutil.rmtree(unfinished / "model")          # what a run writes when it ends
+    for name in ("model.zip", "normaliser.npz"):
+        (unfinished / name).unlink(missing_ok=True)
+    with pytest.raises(ConfigError, match="--checkpoint"):
+        load_run(unfinished)
+    np.testing.assert_array_equal(act(load_run(unfinished, checkpoint=True)), act(final))
+    shutil.rmtree(unfinished / "checkpoints")
+    with pytest.raises(ConfigError, match="checkpoint"):
+        load_run(unfinished, checkpoint=True)

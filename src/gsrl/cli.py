@@ -173,6 +173,9 @@ def eval_(
                                               "(map.eval_planner, gsrl.eval_waypoints)")
                            ] = False,
     trust_pickle: Annotated[bool, typer.Option("--trust-pickle", help=TRUST_PICKLE_HELP)] = False,
+    checkpoint: Annotated[bool, typer.Option("--checkpoint", help="evaluate the run's newest "
+                                             "checkpoint instead of its final model (a run "
+                                             "still training, or stopped)")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE of a test-time "
                                                    "key, evaluated instead of the run's: "
                                                    "gsrl.eval_waypoints, "
@@ -200,7 +203,7 @@ def eval_(
         try:
             result = evaluate_run(run_dir, episodes=10 if episodes is None else episodes,
                                   seed=seed, plan=not policy_only, trust_pickle=trust_pickle,
-                                  test_time=test_time)
+                                  test_time=test_time, checkpoint=checkpoint)
         except ConfigError as exc:
             _fail(str(exc))
             return
@@ -212,7 +215,8 @@ def eval_(
     try:
         clip = record_video(run_dir, video, episodes=1 if episodes is None else episodes,
                             fps=fps, seed=seed, overlay=overlay, plan=not policy_only,
-                            trust_pickle=trust_pickle, test_time=test_time)
+                            trust_pickle=trust_pickle, test_time=test_time,
+                            checkpoint=checkpoint)
     except ConfigError as exc:
         _fail(str(exc))
         return

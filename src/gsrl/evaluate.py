@@ -7,7 +7,12 @@ only SB3's ``model.zip`` (an older gsrl) is refused unless ``trust_pickle`` is g
 
 MAP runs (``--algo map``) are evaluated with their landmark planner, as during training
 (``map.eval_planner``, default true): the planner's states come from the pool saved with the
-final model (the replay buffer itself is not saved)."""
+final model (the replay buffer itself is not saved).
+
+With ``checkpoint=True`` (``gsrl eval --checkpoint``) the networks and the normaliser's
+statistics come from the run's newest checkpoint instead (a run still training, or stopped
+before its budget: AntMaze's 1M steps take hours), and GSRL plans on that checkpoint's graph,
+as it always does; MAP's planner needs the final model's landmark pool."""
 
 from __future__ import annotations
 
@@ -81,7 +86,8 @@ class LoadedRun:
 
 def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = None,
                  plan: bool = True, trust_pickle: bool = False,
-                 test_time: Mapping[str, Any] | None = None) -> EvalResult:
+                 test_time: Mapping[str, Any] | None = None,
+                 checkpoint: bool = False) -> EvalResult:
     """Load a run's final model (:func:`load_run`) and evaluate it on the run's evaluation goal.
 
     :param run_dir: a finished run directory
@@ -90,9 +96,10 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
     :param plan: with the run's test-time planner, if it has one (see :func:`load_run`)
     :param trust_pickle: see :func:`load_run`
     :param test_time: see :func:`load_run`
+    :param checkpoint: see :func:`load_run`
     """
     run = load_run(run_dir, episodes=episodes, seed=seed, plan=plan, trust_pickle=trust_pickle,
-                   test_time=test_time)
+                   test_time=test_time, checkpoint=checkpoint)
     successes: list[float] = []
 
     def on_step(locals_: dict, _globals: dict) -> None:
@@ -127,8 +134,8 @@ def with_test_time_keys(config: TrainConfig, overrides: Mapping[str, Any]) -> Tr
 def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
              env_kwargs: dict[str, Any] | None = None,
              wrap: Callable[[gym.Env], gym.Env] | None = None, plan: bool = True,
-             trust_pickle: bool = False, test_time: Mapping[str, Any] | None = None
-             ) -> LoadedRun:
+             trust_pickle: bool = False, test_time: Mapping[str, Any] | None = None,
+             checkpoint: bool = False) -> LoadedRun:
     """Load a run's final model with the evaluation env :func:`evaluate_run` uses: the agent
     rebuilt from ``config.yaml`` with the weights of ``model/``, read without pickle.
 
@@ -144,9 +151,12 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
         there, so only for runs you trust
     :param test_time: test-time keys to evaluate with instead of the run's
         (:data:`TEST_TIME_KEYS`, e.g. ``{"gsrl.route_clearance": 2}``)
+    :param checkpoint: the newest checkpoint's networks and normaliser instead of the final
+        model's (a run that has not finished)
     :raises ConfigError: not a run directory, no model (or only ``model.zip`` without
         ``trust_pickle``), a torn ``model/``, a missing or unfitting normaliser, a key in
-        ``test_time`` that is not a test-time key
+        ``test_time`` that is not a test-time key; with ``checkpoint``: no readable
+        checkpoint
     """
     config = load_run_config(run_dir)
     config = resolve_config(config)   # as gsrl train did (a no-op on a resolved config.yaml)
@@ -154,17 +164,19 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
         config = with_test_time_keys(config, test_time)
     if episodes < 1:
         raise ConfigError(f"episodes={episodes} must be >= 1")
-    final = read_final_model(run_dir)
-    if final is not None:
+    final = None if checkpoint else read_final_model(run_dir)
+    if checkpoint:
+        model, env, levels, stats = _from_checkpoint(run_dir, config)
+    elif final is not None:
         model, env, levels, stats = _rebuild(run_dir, config, final)
     else:
-        checkpoint = Path(run_dir) / "model.zip"
-        if not checkpoint.is_file():
+        zipped = Path(run_dir) / "model.zip"
+        if not zipped.is_file():
             raise ConfigError(f"{str(run_dir)!r} has no final model (model/): the run has not "
-                              "finished")
+                              "finished (--checkpoint evaluates its newest checkpoint)")
         if not trust_pickle:
             raise pickle_refused(run_dir)
-        model, env, levels, stats = _load_sb3_zip(run_dir, config, checkpoint)
+        model, env, levels, stats = _load_sb3_zip(run_dir, config, zipped)
     model._vec_normalize_env = find_normaliser(env)   # value queries normalise like training
     agent = None
     if plan and config.algo == "map" and config.map.eval_planner:
@@ -198,26 +210,59 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
     return LoadedRun(config, model, eval_env)
 
 
-def _rebuild(run_dir: str | Path, config: TrainConfig, final: FinalModel
-             ) -> tuple[Any, VecEnv, tuple[float, float], dict[str, np.ndarray] | None]:
-    """The agent of the run's config (:func:`gsrl.train.build_agent`, with a replay buffer of
-    one episode: only the policy is needed) with the final model's policy weights."""
+def _policy_agent(config: TrainConfig) -> Agent:
+    """The agent of the run's config (:func:`gsrl.train.build_agent`) with a replay buffer of
+    one episode: only the policy is needed."""
     probe = make_env(config.env, **episode_length(config))
     horizon = probe.spec.max_episode_steps if probe.spec is not None else None
     probe.close()
-    small = apply_overrides(config, {"buffer_size": min(config.buffer_size,
-                                                        int(horizon or 1) + 1)})
-    agent = build_agent(small)
+    return build_agent(apply_overrides(config, {"buffer_size": min(config.buffer_size,
+                                                                   int(horizon or 1) + 1)}))
+
+
+def _rebuild(run_dir: str | Path, config: TrainConfig, final: FinalModel
+             ) -> tuple[Any, VecEnv, tuple[float, float], dict[str, np.ndarray] | None]:
+    """:func:`_policy_agent` with the final model's policy weights and normaliser."""
+    agent = _policy_agent(config)
     restore_policy(agent.model, final)
-    stats = final.normaliser
+    return _with_stats(run_dir, config, agent, final.normaliser, "its final model")
+
+
+def _from_checkpoint(run_dir: str | Path, config: TrainConfig
+                     ) -> tuple[Any, VecEnv, tuple[float, float], dict[str, np.ndarray] | None]:
+    """:func:`_policy_agent` with the newest checkpoint's networks and normaliser."""
+    from gsrl import state as tree_state
+    from gsrl.sb3.checkpoint import CheckpointError, find_checkpoint, restore_model
+
+    try:
+        ckpt = find_checkpoint(Path(run_dir))
+    except CheckpointError as exc:
+        raise ConfigError(f"{str(run_dir)!r}: {exc}") from None
+    try:
+        agent = _policy_agent(config)
+        restore_model(agent.model, ckpt.state["model"], ckpt.tensors["model"])
+        entry = dict(ckpt.state["episode"]["__dict__"]).get("normaliser")
+        stats = None if entry is None else tree_state.restore(entry, ckpt.arrays, {})
+    except (KeyError, ValueError, RuntimeError) as exc:   # StateError is a ValueError
+        raise ConfigError(f"{str(run_dir)!r}: checkpoint {ckpt.path.name} does not fit the "
+                          f"run's config.yaml: {exc}") from None
+    finally:
+        ckpt.close()
+    return _with_stats(run_dir, config, agent, stats, f"checkpoint {ckpt.path.name}")
+
+
+def _with_stats(run_dir: str | Path, config: TrainConfig, agent: Agent,
+                stats: dict[str, np.ndarray] | None, source: str
+                ) -> tuple[Any, VecEnv, tuple[float, float], dict[str, np.ndarray] | None]:
+    """The agent's model and env, its normaliser (if any) loaded with ``stats``."""
     if config.normalize and stats is None:
-        raise ConfigError(f"{str(run_dir)!r} was trained with the input normaliser but its "
-                          "final model holds no statistics")
+        raise ConfigError(f"{str(run_dir)!r} was trained with the input normaliser but "
+                          f"{source} holds no statistics")
     norm = find_normaliser(agent.env)
     if stats is not None:
         if norm is None:
-            raise ConfigError(f"{str(run_dir)!r}: the final model holds normaliser statistics "
-                              "but its config.yaml builds no normaliser (normalize)")
+            raise ConfigError(f"{str(run_dir)!r}: {source} holds normaliser statistics but "
+                              "its config.yaml builds no normaliser (normalize)")
         norm.training = False
         _load_stats(norm, stats, run_dir)
     return agent.model, agent.env, agent.reward_levels, stats

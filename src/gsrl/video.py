@@ -509,7 +509,8 @@ def record_video(run_dir: str | Path, out: str | Path, episodes: int = 1,
                  fps: float | None = None, seed: int | None = None,
                  overlay: str | None = None, env_kwargs: dict[str, Any] | None = None,
                  plan: bool = True, trust_pickle: bool = False,
-                 test_time: dict[str, Any] | None = None) -> VideoResult:
+                 test_time: dict[str, Any] | None = None, checkpoint: bool = False
+                 ) -> VideoResult:
     """Play a saved run's evaluation episodes and write them as a video (see module docstring).
 
     :param run_dir: a finished run directory
@@ -525,6 +526,8 @@ def record_video(run_dir: str | Path, out: str | Path, episodes: int = 1,
         :func:`gsrl.evaluate.load_run`)
     :param test_time: test-time keys to play with instead of the run's
         (:data:`gsrl.evaluate.TEST_TIME_KEYS`)
+    :param checkpoint: the newest checkpoint's networks instead of the final model's
+        (``gsrl eval --checkpoint``; :func:`gsrl.evaluate.load_run`)
     :raises ConfigError: bad input (not a run, unknown format, missing writer, an overlay the
         env or run does not have, a MuJoCo env that cannot render offscreen)
     """
@@ -567,7 +570,7 @@ def record_video(run_dir: str | Path, out: str | Path, episodes: int = 1,
     run = load_run(run_dir, episodes=episodes, seed=seed,
                    env_kwargs={**video_render_kwargs(config.env), **(env_kwargs or {})},
                    wrap=lambda env: _FrameRecorder(env, recording), plan=plan,
-                   trust_pickle=trust_pickle, test_time=test_time)
+                   trust_pickle=trust_pickle, test_time=test_time, checkpoint=checkpoint)
     env = run.eval_env
     inner = dummy_of(env).envs[0]
     recording.max_steps = getattr(inner.spec, "max_episode_steps", None)
