@@ -188,18 +188,18 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
                "(docs/results/fetchpush_obstacle)"),
     "ant": RecipeFamily(
         "ant", default=_ANT, paper=_ANT_PAPER,
-        result="not measured to learn yet: HER on AntMaze-U (seed 0) is at 0.0 on the far "
-               "task at every evaluation to 1M; HER's ant reaches "
+        result="not measured to learn with its defaults: HER on AntMaze-U (seed 0) is at "
+               "0.0 on the far task at every evaluation to 1M; HER's ant reaches "
                "training goals 5-7.5 units of way off in 73-87% of episodes, round the wall "
                "(way > 10) in 0-3%, and with hand-placed waypoints its policy reaches the far "
                "goal in 3-6 of 10 "
-               "(docs/results/antmaze_anchor_schedule); GSRL (seed 0) at 0.0 to 800k with its "
-               "default planner, 0.35-0.45 in 40 episodes on its 800k checkpoint with the "
-               "map's route kept off the wall, waypoints passed within 1.0 (`gsrl eval "
-               "--checkpoint --set "
-               "gsrl.route_clearance=4 --set gsrl.route_clearance_radius=3 --set "
-               "gsrl.waypoint_reach=1 --set gsrl.waypoint_hops=3 --set "
-               "gsrl.eval_waypoint_patience=0`); the paper recipe: nothing moves at "
+               "(docs/results/antmaze_anchor_schedule); GSRL (seed 0) at 0.0 at every "
+               "evaluation to 1M with its default planner and its policy alone, and 0.60 in 40 "
+               "episodes of its final model with the map's route kept off the wall and each "
+               "waypoint passed within 1.0 (`gsrl eval RUN --set gsrl.route_clearance=4 --set "
+               "gsrl.route_clearance_radius=3 --set gsrl.waypoint_reach=1 --set "
+               "gsrl.waypoint_hops=3 --set gsrl.eval_waypoint_patience=0`); the paper recipe: "
+               "nothing moves at "
                "70k (docs/results/antmaze_ufar_partial)"),
     "generic": RecipeFamily(
         "generic", default=BASE, paper=BASE,
