@@ -164,10 +164,9 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
         config = with_test_time_keys(config, test_time)
     if episodes < 1:
         raise ConfigError(f"episodes={episodes} must be >= 1")
-    final = None if checkpoint else read_final_model(run_dir)
     if checkpoint:
         model, env, levels, stats = _from_checkpoint(run_dir, config)
-    elif final is not None:
+    elif (final := read_final_model(run_dir)) is not None:
         model, env, levels, stats = _rebuild(run_dir, config, final)
     else:
         zipped = Path(run_dir) / "model.zip"

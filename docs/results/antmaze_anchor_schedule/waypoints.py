@@ -27,34 +27,25 @@ from pathlib import Path
 
 import numpy as np
 
-from gsrl.config import GSRL_DEFAULTS, apply_overrides
+from gsrl.config import GSRL_DEFAULTS
 from gsrl.envs.presets import make_env
 from gsrl.envs.robotics.ant_maze import FAR_GOAL
-from gsrl.evaluate import load_run_config
-from gsrl.resolve import resolve_config
-from gsrl.sb3.checkpoint import find_checkpoint, restore_model
-from gsrl.sb3.normalize import find_normaliser, set_normaliser_state
+from gsrl.evaluate import load_run
+from gsrl.sb3.checkpoint import list_checkpoints
+from gsrl.sb3.normalize import find_normaliser
 from gsrl.sb3.wrappers import WaypointWrapper
-from gsrl.train import build_agent, episode_length
+from gsrl.train import episode_length
 from gsrl.video import run_graph_feed
 
 ROUTE = ((4.0, 0.0), (8.0, 0.0), (8.0, 4.0), (8.0, 8.0), (4.0, 8.0))
 
 
 def load_policy(run: str):
-    """The run's agent (one-episode buffer) with the newest checkpoint's networks and input
-    normaliser statistics; returns (checkpoint name, config, model, normaliser or None)."""
-    config = resolve_config(load_run_config(run))
-    agent = build_agent(apply_overrides(config, {"buffer_size": config.eval_episode_steps + 1}))
-    ckpt = find_checkpoint(Path(run))
-    restore_model(agent.model, ckpt.state["model"], ckpt.tensors["model"])
-    norm = find_normaliser(agent.env)
-    if norm is not None:
-        refs = dict(ckpt.state["episode"]["__dict__"])["normaliser"]["__dict__"]
-        stats = {name: np.asarray(ckpt.arrays[ref["__nd__"]]) for name, ref in refs}
-        set_normaliser_state(norm, stats)
-        norm.training = False
-    return ckpt.path.name, config, agent.model, norm
+    """The run's policy and input normaliser from its newest checkpoint (``gsrl eval
+    --checkpoint``); returns (checkpoint name, config, model, normaliser or None)."""
+    loaded = load_run(run, plan=False, checkpoint=True)
+    name = list_checkpoints(Path(run))[-1].name
+    return name, loaded.config, loaded.model, find_normaliser(loaded.eval_env)
 
 
 def play(config, model, norm, seed: int, route: tuple[tuple[float, float], ...],
