@@ -96,6 +96,7 @@ def test_eval_set_changes_test_time_keys_only(tiny_run: Path,
                   "eval_episode_steps=3")            # the newest checkpoint's networks
     assert p.returncode == 0 and p.stdout.startswith("success_rate "), p.stderr
     for item, needle in (("steps=5", "only the test-time keys"),
+                         ("gsrl.route_clearance=2", "only the test-time keys"),   # training's
                          ("gsrl.eval_waypoint_patience=-1", "eval_waypoint_patience"),
                          ("gsrl.route_clearance", "expected key=value")):
         p = gsrl_here(capsys, "eval", str(tiny_run), "--set", item)
@@ -184,7 +185,7 @@ def test_config_says_what_the_default_gsrl_is_above_the_table(
     """The header names the keys in which the default GSRL differs from the paper's, and they
     are exactly where the resolved default and gsrl.method=paper differ; gsrl.variant=deep is
     the default key for key."""
-    from gsrl.config import build_config, config_help
+    from gsrl.config import EVAL_PLANNER_KEYS, build_config, config_help
 
     p = gsrl_here(capsys, "config")
     assert p.returncode == 0, p.stderr
@@ -206,4 +207,5 @@ def test_config_says_what_the_default_gsrl_is_above_the_table(
     assert default == gsrl_keys("gsrl.variant=deep")
     listed = {item.split("=")[0] for item in header.split() if item.startswith("gsrl.")
               and "=" in item and not item.startswith(("gsrl.variant", "gsrl.method"))}
-    assert listed == {f"gsrl.{k}" for k in default if default[k] != paper[k]}
+    assert listed == {f"gsrl.{k}" for k in default    # the test-time planner's own keys
+                      if default[k] != paper[k] and k not in EVAL_PLANNER_KEYS}   # follow

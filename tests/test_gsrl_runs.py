@@ -118,12 +118,17 @@ def test_go_explore_is_wired_for_gsrl_only_when_asked(tmp_path: Path) -> None:
 
 def test_waypoints_train_and_evaluate_on_the_graph(tmp_path: Path) -> None:
     """gsrl.waypoint_hops wraps the training env; gsrl.eval_waypoints plans at evaluation too,
-    in training and in `gsrl eval` (from the graph in the final checkpoint)."""
+    in training and in `gsrl eval` (from the graph in the final checkpoint), with the training
+    waypoints' keys where its own (gsrl.eval_*) are not set."""
     from gsrl.sb3.wrappers import WaypointWrapper
 
     config = build_config(None, [*TINY, "env=PointMaze-U-Far", "algo=gsrl",
                                  "gsrl.waypoint_hops=3", "gsrl.eval_waypoints=true",
-                                 "gsrl.route_clearance=2", "gsrl.route_clearance_radius=2"])
+                                 "gsrl.route_clearance=2", "gsrl.route_clearance_radius=2",
+                                 "gsrl.eval_waypoint_hops=5"])
+    assert (config.gsrl.eval_route_clearance, config.gsrl.eval_route_clearance_radius,
+            config.gsrl.eval_waypoint_reach) == (2.0, 2, 0.0)   # the training keys'
+    assert (config.gsrl.waypoint_hops, config.gsrl.eval_waypoint_hops) == (3, 5)
     result = train(config, tmp_path / "run", echo=False)
     rows = _rows(result.run_dir)
     assert _last(rows, "goal/waypoint_steps") > 0          # the far goal: waypoints shown
@@ -132,24 +137,27 @@ def test_waypoints_train_and_evaluate_on_the_graph(tmp_path: Path) -> None:
     while hasattr(env, "env"):
         chain.append(env)
         env = env.env
-    assert [(w.relabel_reward, w.clearance, w.radius) for w in chain
-            if isinstance(w, WaypointWrapper)] == [(True, 2.0, 2)]
+    assert [(w.relabel_reward, w.clearance, w.radius, w.route.hops) for w in chain
+            if isinstance(w, WaypointWrapper)] == [(True, 2.0, 2, 3)]
     from gsrl.evaluate import load_run
 
     loaded = load_run(result.run_dir)
     wrapped = loaded.eval_env.envs[0].env
     assert isinstance(wrapped, WaypointWrapper) and not wrapped.relabel_reward
-    assert (wrapped.clearance, wrapped.radius) == (2.0, 2)
+    assert (wrapped.clearance, wrapped.radius, wrapped.route.hops) == (2.0, 2, 5)
     # evaluated with other test-time keys than the run's, as `gsrl eval --set` does
-    other = load_run(result.run_dir, test_time={"gsrl.route_clearance": "0",
+    other = load_run(result.run_dir, test_time={"gsrl.eval_route_clearance": "0",
                                                 "gsrl.eval_waypoint_patience": "7",
-                                                "gsrl.waypoint_reach": "1.5"})
+                                                "gsrl.eval_waypoint_reach": "1.5",
+                                                "gsrl.eval_waypoint_hops": "2"})
     replanned = other.eval_env.envs[0].env
     assert isinstance(replanned, WaypointWrapper)
-    assert (replanned.clearance, replanned.patience, replanned.reach) == (0.0, 7, 1.5)
+    assert (replanned.clearance, replanned.patience, replanned.reach,
+            replanned.route.hops) == (0.0, 7, 1.5, 2)
     assert wrapped.reach == 0.0
-    with pytest.raises(ConfigError, match="test-time keys"):
-        load_run(result.run_dir, test_time={"gamma": "0.9"})
+    for trained in ("gamma", "gsrl.route_clearance", "gsrl.waypoint_hops"):
+        with pytest.raises(ConfigError, match="test-time keys"):   # what training used
+            load_run(result.run_dir, test_time={trained: "1"})
     assert wrapped.feed.graph.n_nodes == _last(rows, "graph/nodes")
     # the policy alone is evaluated beside the planning evaluation, in the same rows
     evals = [r for r in rows if r.get("eval/success_rate", "") != ""]

@@ -152,6 +152,50 @@ def test_antmaze_runs_the_anchors_schedule_with_absorbing_flips() -> None:
         make_agent("AntMaze-U-Far", TrainConfig(algo="her", absorbing_terminals=False))
 
 
+def test_antmaze_plans_at_test_time_with_its_own_planner_and_trains_as_the_method() -> None:
+    """The ant family sets the default GSRL's test-time planner (waypoints 3 hops apart along
+    the route kept off the wall, each passed within 1.0, no patience) and leaves the training
+    waypoints the method's; a user's key and the paper's method win over it; on the mazes the
+    test-time planner takes the training waypoints' keys; a run recorded without the planner's
+    own keys is read back as it planned."""
+    ant = build_config(None, ["env=AntMaze-U"]).gsrl
+    assert (ant.eval_waypoint_hops, ant.eval_route_clearance, ant.eval_route_clearance_radius,
+            ant.eval_waypoint_reach, ant.eval_waypoint_patience) == (3, 4.0, 3, 1.0, 0)
+    assert (ant.waypoint_hops, ant.route_clearance, ant.route_clearance_radius,
+            ant.waypoint_reach) == (8, 0.0, 1, 0.0)               # training: the method's
+    assert build_config(None, ["env=AntMaze-U", "recipe=paper"]).gsrl == ant
+    assert build_config(None, ["env=AntMaze-U", "gsrl.eval_waypoint_hops=6"]
+                        ).gsrl.eval_waypoint_hops == 6
+    paper = build_config(None, ["env=AntMaze-U", "gsrl.method=paper"]).gsrl
+    assert (paper.eval_waypoints, paper.eval_waypoint_patience, paper.eval_waypoint_hops) == (
+        False, 0, 0)
+    maze = build_config(None, ["env=PointMaze-U-Far", "gsrl.waypoint_hops=4",
+                               "gsrl.waypoint_reach=0.5"]).gsrl
+    assert (maze.eval_waypoint_hops, maze.eval_route_clearance, maze.eval_route_clearance_radius,
+            maze.eval_waypoint_reach, maze.eval_waypoint_patience) == (4, 0.0, 1, 0.5, 25)
+    assert "gsrl.eval_waypoint_hops" in unset_keys(TrainConfig())
+    assert not unset_keys(build_config(None, ["env=AntMaze-U"]))
+
+
+def test_a_run_recorded_without_the_test_time_planners_keys_plans_as_it_ran(
+        tmp_path: Path) -> None:
+    """An AntMaze run's config.yaml with only the training waypoints' keys (and one without
+    route_clearance at all): `gsrl eval` plans with those, not with the ant family's planner."""
+    from gsrl.config import EVAL_PLANNER_KEYS
+    from gsrl.evaluate import load_run_config
+
+    recorded = build_config(None, ["env=AntMaze-U"]).to_dict()
+    for key in EVAL_PLANNER_KEYS:
+        del recorded["gsrl"][key]
+    recorded["gsrl"]["waypoint_reach"] = 0.5
+    recorded["gsrl"]["eval_waypoint_patience"] = 25   # what the method then recorded
+    del recorded["gsrl"]["route_clearance"]
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(recorded))
+    g = resolve_config(load_run_config(tmp_path)).gsrl
+    assert (g.eval_waypoint_hops, g.eval_route_clearance, g.eval_route_clearance_radius,
+            g.eval_waypoint_reach, g.eval_waypoint_patience) == (8, 0.0, 1, 0.5, 25)
+
+
 @pytest.mark.skipif(not robotics_available(), reason="needs the mujoco extra")
 def test_the_obstacle_recipes_episodes_fit_the_way_around_the_wall() -> None:
     """The scripted pusher that knows the way needs more than FetchPush's 50 steps on the

@@ -180,9 +180,10 @@ def eval_(
                                                    "key, evaluated instead of the run's: "
                                                    "gsrl.eval_waypoints, "
                                                    "gsrl.eval_waypoint_patience, "
-                                                   "gsrl.waypoint_hops, gsrl.route_clearance, "
-                                                   "gsrl.route_clearance_radius, "
-                                                   "gsrl.waypoint_reach, "
+                                                   "gsrl.eval_waypoint_hops, "
+                                                   "gsrl.eval_route_clearance, "
+                                                   "gsrl.eval_route_clearance_radius, "
+                                                   "gsrl.eval_waypoint_reach, "
                                                    "map.eval_planner, eval_episode_steps "
                                                    "(repeatable)")] = None,
 ) -> None:
@@ -285,11 +286,14 @@ def _recipe_lines(env_id: str) -> list[str]:
     from gsrl.resolve import env_preset
 
     family = FAMILIES[env_preset(default).recipe]
+    rows = [(key, getattr(default, key), getattr(paper, key)) for key in RECIPE_KEYS]
+    # the family's keys of the default GSRL method, under either recipe
+    rows += [(f"gsrl.{key}", getattr(default.gsrl, key), getattr(paper.gsrl, key))
+             for key in family.gsrl]
+    width = max(22, *(len(k) + 2 for k, _, _ in rows))
     lines = [f"{default.env}: recipe {family.name}; {family.result}",
-             f"  {'key':<22}{'default':>12}{'paper':>12}"]
-    for key in RECIPE_KEYS:
-        a, b = getattr(default, key), getattr(paper, key)
-        lines.append(f"  {key:<22}{a!s:>12}{b!s:>12}")
+             f"  {'key':<{width}}{'default':>12}{'paper':>12}"]
+    lines += [f"  {key:<{width}}{a!s:>12}{b!s:>12}" for key, a, b in rows]
     return lines
 
 

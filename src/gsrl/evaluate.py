@@ -31,7 +31,13 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from gsrl.agent import Agent, map_eval_wrapper
 from gsrl.baselines.map import planner_from_config, saved_pool_source
-from gsrl.config import ConfigError, TrainConfig, apply_overrides
+from gsrl.config import (
+    EVAL_PLANNER_KEYS,
+    ConfigError,
+    GSRLConfig,
+    TrainConfig,
+    apply_overrides,
+)
 from gsrl.envs.presets import get_preset, make_env
 from gsrl.final_model import FinalModel, pickle_refused, read_final_model, restore_policy
 from gsrl.proposers.base import EnvGoalProposer
@@ -71,6 +77,15 @@ def load_run_config(run_dir: str | Path) -> TrainConfig:
         raise ConfigError(f"{str(path)!r} is not valid YAML") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{str(path)!r} does not hold a configuration mapping")
+    gsrl = data.get("gsrl")
+    if isinstance(gsrl, dict):
+        # a run recorded without the test-time planner's own keys planned with the training
+        # waypoints' keys: evaluate it as it ran, not with its env's recipe of today
+        defaults = GSRLConfig()
+        for own, trained in EVAL_PLANNER_KEYS.items():
+            value = gsrl.get(trained, getattr(defaults, trained))
+            if own not in gsrl and value is not None:
+                gsrl[own] = value
     return apply_overrides(TrainConfig(), data).validate()
 
 
@@ -112,8 +127,9 @@ def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = Non
     return EvalResult(float(np.mean(successes)), float(np.mean(returns)), episodes)
 
 
-TEST_TIME_KEYS = ("gsrl.eval_waypoints", "gsrl.eval_waypoint_patience", "gsrl.waypoint_hops",
-                  "gsrl.route_clearance", "gsrl.route_clearance_radius", "gsrl.waypoint_reach",
+TEST_TIME_KEYS = ("gsrl.eval_waypoints", "gsrl.eval_waypoint_patience",
+                  "gsrl.eval_waypoint_hops", "gsrl.eval_route_clearance",
+                  "gsrl.eval_route_clearance_radius", "gsrl.eval_waypoint_reach",
                   "map.eval_planner", "eval_episode_steps")
 """Config keys ``gsrl eval --set`` may change: what the evaluation plans and how long its
 episodes are, nothing the trained networks depend on."""
@@ -150,7 +166,7 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
         ``model.zip``, which unpickles objects stored in it: that runs any code its author put
         there, so only for runs you trust
     :param test_time: test-time keys to evaluate with instead of the run's
-        (:data:`TEST_TIME_KEYS`, e.g. ``{"gsrl.route_clearance": 2}``)
+        (:data:`TEST_TIME_KEYS`, e.g. ``{"gsrl.eval_route_clearance": 2}``)
     :param checkpoint: the newest checkpoint's networks and normaliser instead of the final
         model's (a run that has not finished)
     :raises ConfigError: not a run directory, no model (or only ``model.zip`` without

@@ -7,9 +7,12 @@ checkpoint frequency, the backbone's normaliser / target clipping / action L2) a
 a ``gsrl.variant`` may set. :func:`resolve_config` fills every one of them, in this order:
 
 1. what the user set (config file, CLI flags, ``--set``, or the dataclass in Python);
-2. the GSRL ablation setting named by ``gsrl.variant`` (:data:`gsrl.config.VARIANTS`), then
-   the GSRL method's keys (``gsrl.method``, :data:`gsrl.config.METHODS`), then
-   :data:`gsrl.config.GSRL_DEFAULTS`;
+2. the GSRL ablation setting named by ``gsrl.variant`` (:data:`gsrl.config.VARIANTS`), then,
+   for the default method, the env family's GSRL keys
+   (:attr:`gsrl.envs.recipes.RecipeFamily.gsrl`), then the GSRL method's keys
+   (``gsrl.method``, :data:`gsrl.config.METHODS`), then :data:`gsrl.config.GSRL_DEFAULTS`; a
+   test-time planner key left empty (:data:`gsrl.config.EVAL_PLANNER_KEYS`) takes its
+   training key's value;
 3. the env's recipe (``recipe``: ``default`` or ``paper``, :mod:`gsrl.envs.recipes`), then
    :data:`gsrl.envs.recipes.BASE`; episode lengths the recipe leaves out are the env preset's;
 4. what only the env knows: ``backbone=auto`` becomes ``ddpg`` or ``dqn`` by its action space,
@@ -25,9 +28,16 @@ from __future__ import annotations
 
 from typing import Any
 
-from gsrl.config import GSRL_DEFAULTS, METHODS, ConfigError, TrainConfig, apply_overrides
+from gsrl.config import (
+    EVAL_PLANNER_KEYS,
+    GSRL_DEFAULTS,
+    METHODS,
+    ConfigError,
+    TrainConfig,
+    apply_overrides,
+)
 from gsrl.envs.presets import EnvPreset, get_preset
-from gsrl.envs.recipes import BASE, EPISODE_KEYS, RECIPE_KEYS, recipe
+from gsrl.envs.recipes import BASE, EPISODE_KEYS, FAMILIES, RECIPE_KEYS, recipe
 
 __all__ = ["env_preset", "is_resolved", "resolve_config", "unset_keys"]
 
@@ -80,10 +90,15 @@ def resolve_config(config: TrainConfig, preset: EnvPreset | None = None, *,
         else:
             fill[key] = BASE[key]
     method = config.gsrl.method_of()
-    layers = (config.gsrl.variant_keys(), METHODS[method], GSRL_DEFAULTS)
+    own = FAMILIES[family].gsrl if method == "default" else {}
+    layers = (config.gsrl.variant_keys(), own, METHODS[method], GSRL_DEFAULTS)
     gsrl: dict[str, Any] = {
         key: next(layer[key] for layer in layers if key in layer)
         for key in GSRL_DEFAULTS if getattr(config.gsrl, key) is None}
+    for key, train_key in EVAL_PLANNER_KEYS.items():
+        if getattr(config.gsrl, key) is None:
+            trained = gsrl.get(train_key, getattr(config.gsrl, train_key))
+            gsrl[key] = next((layer[key] for layer in layers if key in layer), trained)
     if config.gsrl.method is None:
         gsrl["method"] = method
     if preset is not None:
@@ -112,7 +127,8 @@ def resolve_config(config: TrainConfig, preset: EnvPreset | None = None, *,
 def unset_keys(config: TrainConfig) -> list[str]:
     """The dotted keys of ``config`` still empty (``None``) that resolution fills."""
     keys = [k for k in RECIPE_KEYS if getattr(config, k) is None]
-    keys += [f"gsrl.{k}" for k in (*GSRL_DEFAULTS, "method") if getattr(config.gsrl, k) is None]
+    keys += [f"gsrl.{k}" for k in (*GSRL_DEFAULTS, *EVAL_PLANNER_KEYS, "method")
+             if getattr(config.gsrl, k) is None]
     return keys
 
 

@@ -21,6 +21,7 @@ from gsrl.config.loading import (
 from gsrl.config.methods import (
     ALGOS,
     BACKBONES,
+    EVAL_PLANNER_KEYS,
     GSRL_DEFAULTS,
     METHODS,
     REMOVED_KEYS,
@@ -41,6 +42,7 @@ from gsrl.config.sections import DQNConfig, GSRLConfig, TrainConfig
 __all__ = [
     "ALGOS",
     "BACKBONES",
+    "EVAL_PLANNER_KEYS",
     "GSRL_DEFAULTS",
     "MAX_SEED",
     "MAX_THREADS",

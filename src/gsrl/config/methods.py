@@ -71,6 +71,15 @@ GSRL_DEFAULTS: dict[str, Any] = {
 """The value of every GSRL key a method or variant may set, where neither sets it: the
 default method on UNCERT3 with K = 20 (F.3)."""
 
+EVAL_PLANNER_KEYS: dict[str, str] = {
+    "eval_waypoint_hops": "waypoint_hops",
+    "eval_route_clearance": "route_clearance",
+    "eval_route_clearance_radius": "route_clearance_radius",
+    "eval_waypoint_reach": "waypoint_reach",
+}
+"""The test-time planner's keys (``gsrl.eval_waypoints``), each with the training key whose
+value it takes where nothing sets it: the planner then plans as the training waypoints do."""
+
 _LAST = "a34b189"   # the last commit with the removed keys and variants
 _DEV = "docs/results/archive/mechanisms_dev_2seeds"
 _INSTEAD = "the default ranks goals by gsrl.depth and drops missed ones with gsrl.give_up"

@@ -149,30 +149,45 @@ class GSRLConfig:
         "with eval_waypoints: a waypoint not reached in this many steps ends test-time planning "
         "for the episode (the policy then acts for the target itself); 0 = no limit")
     route_clearance: float = key(0.0, ge=0.0, help=
-        "beyond the paper, with waypoint_hops > 0: the waypoints' route (training and test "
-        "time) is the map's cheapest way, a cell costing 1 + this x the share of its grid "
-        "neighbours not on the map, so it keeps off the cells along walls; 0 = the fewest hops")
+        "beyond the paper, with waypoint_hops > 0: the training waypoints' route is the map's "
+        "cheapest way, a cell costing 1 + this x the share of its grid neighbours not on the "
+        "map, so it keeps off the cells along walls; 0 = the fewest hops")
     route_clearance_radius: int = key(1, ge=1, help=
         "with route_clearance: the neighbours counted are the cells within this many cells in "
         "every dimension (1: the 3^d - 1 adjacent ones; about half a corridor's width in cells "
         "keeps the route on its centre line)")
     waypoint_reach: float = key(0.0, ge=0.0, help=
-        "beyond the paper, with waypoint_hops > 0: the waypoints (training and test time) are "
-        "fixed when the episode starts, each passed once the achieved goal is within this "
+        "beyond the paper, with waypoint_hops > 0: the training waypoints are fixed when the "
+        "episode starts, each passed once the achieved goal is within this "
         "distance of it (goal units), the next waypoint_hops further along the route, as a "
         "landmark planner hands them out; 0 = a waypoint is passed once the agent's cell is as "
         "near the goal on the graph as its own")
     eval_waypoints: bool = key(UNSET, help=
         "beyond the paper: evaluation plans on the graph too (test-time waypoints towards the "
-        "real target, as MAP plans at test time; needs waypoint_hops > 0); false = the policy "
-        "alone")
-
+        "real target, as MAP plans at test time; needs eval_waypoint_hops > 0); false = the "
+        "policy alone")
+    eval_waypoint_hops: int = key(UNSET, ge=0, help=
+        "with eval_waypoints: the test-time planner's waypoint_hops; empty = the env recipe's "
+        "if it has one (`gsrl envs ENV`), else waypoint_hops")
+    eval_route_clearance: float = key(UNSET, ge=0.0, help=
+        "with eval_waypoints: the test-time planner's route_clearance; empty = the env "
+        "recipe's if it has one, else route_clearance")
+    eval_route_clearance_radius: int = key(UNSET, ge=1, help=
+        "with eval_waypoints: the test-time planner's route_clearance_radius; empty = the env "
+        "recipe's if it has one, else route_clearance_radius")
+    eval_waypoint_reach: float = key(UNSET, ge=0.0, help=
+        "with eval_waypoints: the test-time planner's waypoint_reach; empty = the env recipe's "
+        "if it has one, else waypoint_reach")
 
     def check(self) -> None:
         """Rules tying GSRL keys together."""
-        if self.eval_waypoints and self.waypoint_hops is not None and self.waypoint_hops < 1:
-            raise ConfigError("gsrl.eval_waypoints=true needs gsrl.waypoint_hops >= 1 (the "
-                              "waypoints' spacing), got 0")
+        hops = self.eval_waypoint_hops
+        if hops is None:
+            hops = self.waypoint_hops
+        if self.eval_waypoints and hops is not None and hops < 1:
+            which = "waypoint_hops" if self.eval_waypoint_hops is None else "eval_waypoint_hops"
+            raise ConfigError(f"gsrl.eval_waypoints=true needs gsrl.{which} >= 1 (the "
+                              "test-time waypoints' spacing), got 0")
         if self.target_route and self.waypoint_hops is not None and self.waypoint_hops < 1:
             raise ConfigError("gsrl.target_route=true needs gsrl.waypoint_hops >= 1 (the "
                               "waypoints it follows), got 0")

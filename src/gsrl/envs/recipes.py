@@ -13,7 +13,9 @@ family has two recipes:
 A recipe is a mapping of :class:`~gsrl.config.TrainConfig` keys. A user's config file or
 ``--set`` overrides it key by key; keys a recipe leaves out come from :data:`BASE`, and the
 episode lengths a recipe leaves out are the env preset's (F.2's 200 / 500, longer for a custom
-maze with a longer corridor). :func:`gsrl.resolve.resolve_config` applies all of this.
+maze with a longer corridor). A family may also set keys of the default GSRL method
+(:attr:`RecipeFamily.gsrl`: AntMaze's test-time planner), which the paper's method does not
+take. :func:`gsrl.resolve.resolve_config` applies all of this.
 
 Each family also carries its measured result, one line, shown by ``gsrl envs``.
 """
@@ -21,7 +23,7 @@ Each family also carries its measured result, one line, shown by ``gsrl envs``.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
@@ -78,12 +80,16 @@ class RecipeFamily:
     :param default: the settings measured to learn here (keys of :data:`RECIPE_KEYS`)
     :param paper: the paper's settings (App. F.2/F.3)
     :param result: the default recipe's measured result, one line with its results folder
+    :param gsrl: keys of ``gsrl.method=default`` on this family (under either recipe; a user's
+        ``gsrl.*`` value and a ``gsrl.variant``'s override them, ``gsrl.method=paper`` ignores
+        them)
     """
 
     name: str
     default: Mapping[str, Any]
     paper: Mapping[str, Any]
     result: str
+    gsrl: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
 
     def __post_init__(self) -> None:
         for which in (self.default, self.paper):
@@ -161,6 +167,20 @@ _ANT = {
     "checkpoint_every": 50_000,
 }
 
+# GSRL's test-time planner on AntMaze (training's waypoints stay the default method's): the
+# map's route kept off the wall (a cell costs up to 4 extra hops by the free cells within 3
+# cells of it), waypoints 3 hops apart, each fixed and passed once the ant is within 1.0 of it,
+# and no patience limit. On GSRL seed 0's 1M model it reaches the far goal in 0.60 of 40
+# episodes, the default planner (8 hops, the graph rule, patience 25) in 0.00; chosen on its
+# 800k checkpoint (docs/results/antmaze_anchor_schedule, "at 800k", "at 1M").
+_ANT_PLANNER = {
+    "eval_waypoint_hops": 3,
+    "eval_route_clearance": 4.0,
+    "eval_route_clearance_radius": 3,
+    "eval_waypoint_reach": 1.0,
+    "eval_waypoint_patience": 0,
+}
+
 # The paper's F.3 updates; the env still ends an episode where the ant turns upside down, so
 # the terminal value stays absorbing.
 _ANT_PAPER = {**BASE, "absorbing_terminals": True}
@@ -187,20 +207,19 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
                "(seed 0 each); GSRL moves the cube in 24% of its episodes, HER in 1.5% "
                "(docs/results/fetchpush_obstacle)"),
     "ant": RecipeFamily(
-        "ant", default=_ANT, paper=_ANT_PAPER,
+        "ant", default=_ANT, paper=_ANT_PAPER, gsrl=_ANT_PLANNER,
         result="not measured to learn with its defaults: HER on AntMaze-U (seed 0) is at "
                "0.0 on the far task at every evaluation to 1M; HER's ant reaches "
                "training goals 5-7.5 units of way off in 73-87% of episodes, round the wall "
                "(way > 10) in 0-3%, and with hand-placed waypoints its policy reaches the far "
-               "goal in 3-6 of 10 "
-               "(docs/results/antmaze_anchor_schedule); GSRL (seed 0) at 0.0 at every "
-               "evaluation to 1M with its default planner and its policy alone, and 0.60 in 40 "
-               "episodes of its final model with the map's route kept off the wall and each "
-               "waypoint passed within 1.0 (`gsrl eval RUN --set gsrl.route_clearance=4 --set "
-               "gsrl.route_clearance_radius=3 --set gsrl.waypoint_reach=1 --set "
-               "gsrl.waypoint_hops=3 --set gsrl.eval_waypoint_patience=0`); the paper recipe: "
-               "nothing moves at "
-               "70k (docs/results/antmaze_ufar_partial)"),
+               "goal in 3-6 of 10 (docs/results/antmaze_anchor_schedule); GSRL (seed 0) at 0.0 "
+               "at every evaluation to 1M with the mazes' test-time planner and its policy "
+               "alone, and 0.60 in 40 episodes of its final model with this family's planner "
+               "(the map's route kept off the wall, each waypoint passed within 1.0; `gsrl "
+               "eval RUN` of a run trained with it, `--set gsrl.eval_route_clearance=4 --set "
+               "gsrl.eval_route_clearance_radius=3 --set gsrl.eval_waypoint_reach=1 --set "
+               "gsrl.eval_waypoint_hops=3 --set gsrl.eval_waypoint_patience=0` on an older "
+               "run); the paper recipe: nothing moves at 70k (docs/results/antmaze_ufar_partial)"),
     "generic": RecipeFamily(
         "generic", default=BASE, paper=BASE,
         result="not measured (the paper's updates with the HER benchmark's backbone)"),

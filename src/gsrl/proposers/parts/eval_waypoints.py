@@ -27,11 +27,14 @@ class EvalWaypoints(Part):
     """An evaluation-env wrapper: waypoints towards the real target (module docstring).
     No state.
 
-    :param hops: hops between waypoints (``gsrl.waypoint_hops``), ``>= 1``
+    :param hops: hops between waypoints (``gsrl.eval_waypoint_hops``), ``>= 1``
     :param patience: steps allowed per waypoint, 0 = no limit
-    :param clearance: ``gsrl.route_clearance``, the route's cost of a cell along a wall
-    :param radius: ``gsrl.route_clearance_radius``, in cells
-    :param reach: ``gsrl.waypoint_reach``, goal units (0: the graph rule)
+    :param clearance: ``gsrl.eval_route_clearance``, the route's cost of a cell along a wall
+    :param radius: ``gsrl.eval_route_clearance_radius``, in cells
+    :param reach: ``gsrl.eval_waypoint_reach``, goal units (0: the graph rule)
+
+    Each of the four is the training waypoints' key where nothing sets it
+    (:data:`gsrl.config.EVAL_PLANNER_KEYS`).
     """
 
     key = "gsrl.eval_waypoints"
@@ -53,8 +56,9 @@ class EvalWaypoints(Part):
         g = config.gsrl
         if not g.eval_waypoints:
             return None
-        return cls(g.waypoint_hops, g.eval_waypoint_patience, clearance=g.route_clearance,
-                   radius=g.route_clearance_radius, reach=g.waypoint_reach)
+        return cls(g.eval_waypoint_hops, g.eval_waypoint_patience,
+                   clearance=g.eval_route_clearance, radius=g.eval_route_clearance_radius,
+                   reach=g.eval_waypoint_reach)
 
     def wrap_eval(self, env: gym.Env, feed: GraphFeed) -> gym.Env:
         from gsrl.sb3.wrappers import WaypointWrapper
