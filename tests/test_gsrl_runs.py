@@ -312,3 +312,46 @@ def test_eval_of_the_newest_checkpoint_acts_as_the_final_model(tmp_path: Path) -
     shutil.rmtree(unfinished / "checkpoints")
     with pytest.raises(ConfigError, match="checkpoint"):
         load_run(unfinished, checkpoint=True)
+
+
+def test_eval_of_each_kept_checkpoint_uses_its_own_networks_and_graph(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`gsrl eval --checkpoints`: a run keeping 3 checkpoints is evaluated at each, oldest
+    first; an older checkpoint acts with the networks it holds (not the final ones) and GSRL
+    plans on the graph it holds (fewer nodes than the final graph); a directory that is not
+    one of the run's checkpoints is refused."""
+    from cli_helpers import gsrl_here
+    from gsrl.evaluate import load_run, run_checkpoints
+    from gsrl.sb3.checkpoint import load_checkpoint
+
+    config = build_config(None, [*TINY, "steps=1600", "env=PointMaze-U-Far", "algo=gsrl",
+                                 "checkpoint_every=400", "checkpoint_keep=3"])
+    run_dir = train(config, tmp_path / "run", echo=False).run_dir
+    kept = run_checkpoints(run_dir)
+    steps = [step for step, _ in kept]
+    assert len(kept) == 3 and steps == sorted(steps) and steps[-1] >= 1600
+    oldest, final = load_run(run_dir, checkpoint=kept[0][1]), load_run(run_dir)
+    obs = final.eval_env.reset()
+    acted = [r.model.predict(obs, deterministic=True)[0] for r in (oldest, final)]
+    assert not np.array_equal(*acted)
+    ckpt = load_checkpoint(kept[0][1])
+    try:
+        held = ckpt.tensors["model"]["params"]["policy"]   # the checkpoint's own networks
+        mine = oldest.model.policy.state_dict()
+        assert held.keys() == mine.keys()
+        for name, value in held.items():
+            np.testing.assert_array_equal(mine[name].numpy(), value.numpy())
+    finally:
+        ckpt.close()
+    graphs = [r.eval_env.envs[0].env.feed.graph.n_nodes for r in (oldest, final)]
+    assert graphs[0] < graphs[1]
+    with pytest.raises(ConfigError, match="not one of its checkpoints"):
+        load_run(run_dir, checkpoint=tmp_path)
+
+    p = gsrl_here(capsys, "eval", str(run_dir), "--checkpoints", "--episodes", "1")
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert [line.split(":")[0] for line in lines] == [f"step {s}" for s in steps]
+    assert all(" success_rate " in line and "over 1 episodes" in line for line in lines)
+    p = gsrl_here(capsys, "eval", str(run_dir), "--checkpoints", "--checkpoint")
+    assert p.returncode == 2 and "--checkpoints" in p.stderr

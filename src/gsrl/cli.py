@@ -176,6 +176,12 @@ def eval_(
     checkpoint: Annotated[bool, typer.Option("--checkpoint", help="evaluate the run's newest "
                                              "checkpoint instead of its final model (a run "
                                              "still training, or stopped)")] = False,
+    checkpoints: Annotated[bool, typer.Option("--checkpoints", help="evaluate each checkpoint "
+                                              "the run keeps, oldest first, one line each "
+                                              "(its networks, normaliser and graph): the "
+                                              "learning curve under these test-time keys; "
+                                              "checkpoint_keep says how many a run keeps")
+                           ] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help="KEY=VALUE of a test-time "
                                                    "key, evaluated instead of the run's: "
                                                    "gsrl.eval_waypoints, "
@@ -195,6 +201,10 @@ def eval_(
         test_time = parse_set_options(set_ or [])
     except ConfigError as exc:
         _fail(str(exc))
+        return
+    if checkpoints:
+        _eval_checkpoints(run_dir, 10 if episodes is None else episodes, seed, not policy_only,
+                          test_time, video is not None or checkpoint)
         return
     if video is None:
         from gsrl.evaluate import evaluate_run
@@ -227,6 +237,28 @@ def eval_(
     h, w = clip.frame_size
     drawn = f"; graph from {clip.overlay_source}" if clip.overlay_source else ""
     typer.echo(f"video: {clip.path} ({clip.frames} frames, {w}x{h}, {clip.fps:g} fps{drawn})")
+
+
+def _eval_checkpoints(run_dir: Path, episodes: int, seed: int | None, plan: bool,
+                      test_time: dict[str, Any], conflict: bool) -> None:
+    """``gsrl eval --checkpoints``: one line per kept checkpoint, oldest first."""
+    from gsrl.evaluate import evaluate_run, run_checkpoints
+
+    if conflict:
+        _fail("--checkpoints evaluates every checkpoint; it takes neither --checkpoint nor "
+              "--video")
+    kept = run_checkpoints(run_dir)
+    if not kept:
+        _fail(f"{str(run_dir)!r} keeps no checkpoint (train with checkpoint_every > 0)")
+    for step, path in kept:
+        try:
+            result = evaluate_run(run_dir, episodes=episodes, seed=seed, plan=plan,
+                                  test_time=test_time, checkpoint=path)
+        except ConfigError as exc:
+            _fail(str(exc))
+            return
+        typer.echo(f"step {step}: success_rate {result.success_rate:.3f} over "
+                   f"{result.episodes} episodes (mean return {result.mean_return:.1f})")
 
 
 @app.command()

@@ -102,7 +102,7 @@ class LoadedRun:
 def evaluate_run(run_dir: str | Path, episodes: int = 10, seed: int | None = None,
                  plan: bool = True, trust_pickle: bool = False,
                  test_time: Mapping[str, Any] | None = None,
-                 checkpoint: bool = False) -> EvalResult:
+                 checkpoint: bool | str | Path = False) -> EvalResult:
     """Load a run's final model (:func:`load_run`) and evaluate it on the run's evaluation goal.
 
     :param run_dir: a finished run directory
@@ -151,7 +151,7 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
              env_kwargs: dict[str, Any] | None = None,
              wrap: Callable[[gym.Env], gym.Env] | None = None, plan: bool = True,
              trust_pickle: bool = False, test_time: Mapping[str, Any] | None = None,
-             checkpoint: bool = False) -> LoadedRun:
+             checkpoint: bool | str | Path = False) -> LoadedRun:
     """Load a run's final model with the evaluation env :func:`evaluate_run` uses: the agent
     rebuilt from ``config.yaml`` with the weights of ``model/``, read without pickle.
 
@@ -168,7 +168,8 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
     :param test_time: test-time keys to evaluate with instead of the run's
         (:data:`TEST_TIME_KEYS`, e.g. ``{"gsrl.eval_route_clearance": 2}``)
     :param checkpoint: the newest checkpoint's networks and normaliser instead of the final
-        model's (a run that has not finished)
+        model's (a run that has not finished); a checkpoint directory of the run (one of
+        :func:`run_checkpoints`): that checkpoint's, and GSRL plans on its graph
     :raises ConfigError: not a run directory, no model (or only ``model.zip`` without
         ``trust_pickle``), a torn ``model/``, a missing or unfitting normaliser, a key in
         ``test_time`` that is not a test-time key; with ``checkpoint``: no readable
@@ -180,8 +181,9 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
         config = with_test_time_keys(config, test_time)
     if episodes < 1:
         raise ConfigError(f"episodes={episodes} must be >= 1")
-    if checkpoint:
-        model, env, levels, stats = _from_checkpoint(run_dir, config)
+    chosen = None if isinstance(checkpoint, bool) else Path(checkpoint)
+    if checkpoint is not False:
+        model, env, levels, stats = _from_checkpoint(run_dir, config, chosen)
     elif (final := read_final_model(run_dir)) is not None:
         model, env, levels, stats = _rebuild(run_dir, config, final)
     else:
@@ -208,7 +210,7 @@ def load_run(run_dir: str | Path, episodes: int = 1, seed: int | None = None,
     if planning:   # GSRL's test-time planning on the run's final graph
         from gsrl.video import run_graph_feed
 
-        feed = run_graph_feed(run_dir)
+        feed = run_graph_feed(run_dir, chosen)
         keys = ", ".join(p.key for p in planning)
         if feed is None:
             raise ConfigError(f"{str(run_dir)!r} plans on its graph at evaluation ({keys}) "
@@ -243,14 +245,34 @@ def _rebuild(run_dir: str | Path, config: TrainConfig, final: FinalModel
     return _with_stats(run_dir, config, agent, final.normaliser, "its final model")
 
 
-def _from_checkpoint(run_dir: str | Path, config: TrainConfig
+def run_checkpoints(run_dir: str | Path) -> list[tuple[int, Path]]:
+    """A run's kept checkpoints as ``(env step, directory)``, oldest first (``gsrl eval
+    --checkpoints``; ``checkpoint_keep`` says how many a run keeps)."""
+    from gsrl.sb3.checkpoint import list_checkpoints
+
+    return [(int(p.name.removeprefix("step_")), p) for p in list_checkpoints(Path(run_dir))]
+
+
+def _from_checkpoint(run_dir: str | Path, config: TrainConfig, path: Path | None = None
                      ) -> tuple[Any, VecEnv, tuple[float, float], dict[str, np.ndarray] | None]:
-    """:func:`_policy_agent` with the newest checkpoint's networks and normaliser."""
+    """:func:`_policy_agent` with the networks and normaliser of checkpoint ``path`` (default:
+    the newest)."""
     from gsrl import state as tree_state
-    from gsrl.sb3.checkpoint import CheckpointError, find_checkpoint, restore_model
+    from gsrl.sb3.checkpoint import (
+        CheckpointError,
+        find_checkpoint,
+        list_checkpoints,
+        load_checkpoint,
+        restore_model,
+    )
 
     try:
-        ckpt = find_checkpoint(Path(run_dir))
+        if path is None:
+            ckpt = find_checkpoint(Path(run_dir))
+        elif path.resolve() not in [p.resolve() for p in list_checkpoints(Path(run_dir))]:
+            raise CheckpointError(f"{str(path)!r} is not one of its checkpoints")
+        else:
+            ckpt = load_checkpoint(path)
     except CheckpointError as exc:
         raise ConfigError(f"{str(run_dir)!r}: {exc}") from None
     try:

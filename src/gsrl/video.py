@@ -333,16 +333,22 @@ def graph_snapshot(run_dir: str | Path, env_id: str) -> tuple[dict[str, np.ndarr
                       "other algorithms with graph_stats: true)")
 
 
-def run_graph_feed(run_dir: str | Path) -> Any:
+def run_graph_feed(run_dir: str | Path, checkpoint: Path | None = None) -> Any:
     """The run's final :class:`~gsrl.proposers.graph_feed.GraphFeed`, from its newest
-    checkpoint (written when a run ends); ``None`` when it has none."""
-    from gsrl.sb3.checkpoint import CheckpointError, find_checkpoint, list_checkpoints
+    checkpoint (written when a run ends), or from the checkpoint directory ``checkpoint``;
+    ``None`` when there is none."""
+    from gsrl.sb3.checkpoint import (
+        CheckpointError,
+        find_checkpoint,
+        list_checkpoints,
+        load_checkpoint,
+    )
 
     run = Path(run_dir)
     if not list_checkpoints(run):
         return None
     try:
-        ckpt = find_checkpoint(run)
+        ckpt = find_checkpoint(run) if checkpoint is None else load_checkpoint(checkpoint)
     except CheckpointError:
         return None
     try:
