@@ -215,11 +215,11 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
                "goal in 3-6 of 10 (docs/results/antmaze_anchor_schedule); GSRL (seed 0) at 0.0 "
                "at every evaluation to 1M with the mazes' test-time planner and its policy "
                "alone, and 0.60 in 40 episodes of its final model with this family's planner "
-               "(the map's route kept off the wall, each waypoint passed within 1.0; `gsrl "
-               "eval RUN` of a run trained with it, `--set gsrl.eval_route_clearance=4 --set "
-               "gsrl.eval_route_clearance_radius=3 --set gsrl.eval_waypoint_reach=1 --set "
-               "gsrl.eval_waypoint_hops=3 --set gsrl.eval_waypoint_patience=0` on an older "
-               "run); the paper recipe: nothing moves at 70k (docs/results/antmaze_ufar_partial)"),
+               "(the map's route kept off the wall, each waypoint passed within 1.0; a run "
+               "recorded without these keys: `gsrl eval RUN --set gsrl.eval_route_clearance=4 "
+               "--set gsrl.eval_route_clearance_radius=3 --set gsrl.eval_waypoint_reach=1 --set "
+               "gsrl.eval_waypoint_hops=3 --set gsrl.eval_waypoint_patience=0`); the paper "
+               "recipe: nothing moves at 70k (docs/results/antmaze_ufar_partial)"),
     "generic": RecipeFamily(
         "generic", default=BASE, paper=BASE,
         result="not measured (the paper's updates with the HER benchmark's backbone)"),
