@@ -218,7 +218,9 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
                "(the map's route kept off the wall, each waypoint passed within 1.0; a run "
                "recorded without these keys: `gsrl eval RUN --set gsrl.eval_route_clearance=4 "
                "--set gsrl.eval_route_clearance_radius=3 --set gsrl.eval_waypoint_reach=1 --set "
-               "gsrl.eval_waypoint_hops=3 --set gsrl.eval_waypoint_patience=0`); the paper "
+               "gsrl.eval_waypoint_hops=3 --set gsrl.eval_waypoint_patience=0`); seed 1 to "
+               "600k: GSRL 0.30-0.40 with this planner from 400k, HER's policy with it on "
+               "its own map <= 0.10 (docs/results/antmaze_u_seed1_checkpoints); the paper "
                "recipe: nothing moves at 70k (docs/results/antmaze_ufar_partial)"),
     "generic": RecipeFamily(
         "generic", default=BASE, paper=BASE,
