@@ -417,7 +417,9 @@ def _preset_gsrl_configs(name: str) -> dict[str, dict]:
         preset.envs, preset.algos, [0], preset.steps, list(preset.sets), per_algo)}
 
 
-_MECHANISM_KEYS = {"waypoints": {"waypoint_hops", "eval_waypoints"}, "target": {"target_share"},
+# without waypoints the test-time planner's spacing follows the training one (0), unused
+_MECHANISM_KEYS = {"waypoints": {"waypoint_hops", "eval_waypoints", "eval_waypoint_hops"},
+                   "target": {"target_share"},
                    "give_up": {"give_up"}, "uniform_replay": {"related_fraction"},
                    "go_explore": {"go_explore"}, "boundary_s_last": {"last_candidate"},
                    "good_turing": {"certainty"}}
