@@ -218,8 +218,7 @@ def eval_(
         except ConfigError as exc:
             _fail(str(exc))
             return
-        typer.echo(f"success_rate {result.success_rate:.3f} over {result.episodes} episodes "
-                   f"(mean return {result.mean_return:.1f})")
+        typer.echo(_success_line(result))
         return
     from gsrl.video import record_video
 
@@ -257,8 +256,13 @@ def _eval_checkpoints(run_dir: Path, episodes: int, seed: int | None, plan: bool
         except ConfigError as exc:
             _fail(str(exc))
             return
-        typer.echo(f"step {step}: success_rate {result.success_rate:.3f} over "
-                   f"{result.episodes} episodes (mean return {result.mean_return:.1f})")
+        typer.echo(f"step {step}: {_success_line(result)}")
+
+
+def _success_line(result: Any) -> str:
+    """What ``gsrl eval`` prints of an :class:`~gsrl.evaluate.EvalResult`."""
+    return (f"success_rate {result.success_rate:.3f} over {result.episodes} episodes "
+            f"(mean return {result.mean_return:.1f})")
 
 
 @app.command()
