@@ -196,6 +196,39 @@ def test_a_run_recorded_without_the_test_time_planners_keys_plans_as_it_ran(
             g.eval_waypoint_reach, g.eval_waypoint_patience) == (8, 0.0, 1, 0.5, 25)
 
 
+def test_a_resume_continues_a_run_recorded_without_the_planners_keys_as_it_ran(
+        tmp_path: Path) -> None:
+    """`gsrl train --resume` of such a run plans with its training keys; `gsrl compare` finds
+    that today's plan for it differs (and stops rather than resume it with the ant planner), but
+    not for HER, which never plans, nor for a maze run, whose planner follows its training keys."""
+    from gsrl.config import EVAL_PLANNER_KEYS
+    from gsrl.experiments.sweep import config_differences
+
+    def old_record(env: str, algo: str) -> dict:
+        recorded = build_config(None, [f"env={env}", f"algo={algo}"]).to_dict()
+        for key in EVAL_PLANNER_KEYS:
+            del recorded["gsrl"][key]
+        return recorded
+
+    ant = old_record("AntMaze-U", "gsrl")
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(ant))
+    resumed = build_config(tmp_path / "config.yaml", [], record=True).gsrl
+    assert (resumed.eval_waypoint_hops, resumed.eval_route_clearance,
+            resumed.eval_waypoint_reach) == (8, 0.0, 0.0)
+    today = build_config(tmp_path / "config.yaml", []).gsrl        # read as a user's file
+    assert (today.eval_waypoint_hops, today.eval_route_clearance) == (3, 4.0)
+    assert ant["gsrl"] == old_record("AntMaze-U", "gsrl")["gsrl"]   # the record is not changed
+
+    plan = build_config(None, ["env=AntMaze-U", "algo=gsrl"]).to_dict()
+    assert config_differences(ant, plan) == [
+        "gsrl.eval_route_clearance: 0.0 -> 4.0", "gsrl.eval_route_clearance_radius: 1 -> 3",
+        "gsrl.eval_waypoint_hops: 8 -> 3", "gsrl.eval_waypoint_reach: 0.0 -> 1.0"]
+    her_plan = build_config(None, ["env=AntMaze-U", "algo=her"]).to_dict()
+    assert config_differences(old_record("AntMaze-U", "her"), her_plan) == []
+    maze_plan = build_config(None, ["env=PointMaze-U-Far", "algo=gsrl"]).to_dict()
+    assert config_differences(old_record("PointMaze-U-Far", "gsrl"), maze_plan) == []
+
+
 @pytest.mark.skipif(not robotics_available(), reason="needs the mujoco extra")
 def test_the_obstacle_recipes_episodes_fit_the_way_around_the_wall() -> None:
     """The scripted pusher that knows the way needs more than FetchPush's 50 steps on the

@@ -78,7 +78,7 @@ def train(
             saved = resume / "config.yaml"
             if not saved.is_file():
                 raise ConfigError(f"{str(resume)!r} is not a run directory (no config.yaml)")
-            cfg = build_config(saved, [], steps=steps, progress_bar=progress,
+            cfg = build_config(saved, [], record=True, steps=steps, progress_bar=progress,
                                checkpoint_every=checkpoint_every, device=device)
             target = resume
             started = (f"gsrl: resuming {cfg.algo} on {cfg.env} (seed {cfg.seed}) up to "

@@ -23,7 +23,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import yaml
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
@@ -31,13 +30,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from gsrl.agent import Agent, map_eval_wrapper
 from gsrl.baselines.map import planner_from_config, saved_pool_source
-from gsrl.config import (
-    EVAL_PLANNER_KEYS,
-    ConfigError,
-    GSRLConfig,
-    TrainConfig,
-    apply_overrides,
-)
+from gsrl.config import ConfigError, TrainConfig, apply_overrides, as_it_ran, load_yaml
 from gsrl.envs.presets import get_preset, make_env
 from gsrl.final_model import FinalModel, pickle_refused, read_final_model, restore_policy
 from gsrl.proposers.base import EnvGoalProposer
@@ -64,29 +57,16 @@ class EvalResult:
 
 
 def load_run_config(run_dir: str | Path) -> TrainConfig:
-    """Read and validate ``RUN_DIR/config.yaml``.
+    """Read and validate ``RUN_DIR/config.yaml``, as the run ran (:func:`~gsrl.config.as_it_ran`:
+    a run recorded without the test-time planner's own keys plans with its training keys, not
+    with its env's recipe of today).
 
     :raises ConfigError: missing or malformed file
     """
     path = Path(run_dir) / "config.yaml"
     if not path.is_file():
         raise ConfigError(f"{str(run_dir)!r} is not a gsrl run directory (no config.yaml)")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError:
-        raise ConfigError(f"{str(path)!r} is not valid YAML") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{str(path)!r} does not hold a configuration mapping")
-    gsrl = data.get("gsrl")
-    if isinstance(gsrl, dict):
-        # a run recorded without the test-time planner's own keys planned with the training
-        # waypoints' keys: evaluate it as it ran, not with its env's recipe of today
-        defaults = GSRLConfig()
-        for own, trained in EVAL_PLANNER_KEYS.items():
-            value = gsrl.get(trained, getattr(defaults, trained))
-            if own not in gsrl and value is not None:
-                gsrl[own] = value
-    return apply_overrides(TrainConfig(), data).validate()
+    return apply_overrides(TrainConfig(), as_it_ran(load_yaml(path))).validate()
 
 
 @dataclass

@@ -9,6 +9,7 @@ them from the env's recipe and the GSRL method (``build_config`` does it for the
 
 from gsrl.config.baselines import CHERConfig, GoalGANConfig, MAPConfig, MEGAConfig
 from gsrl.config.loading import (
+    as_it_ran,
     build_config,
     config_help,
     load_yaml,
@@ -60,6 +61,7 @@ __all__ = [
     "MEGAConfig",
     "TrainConfig",
     "apply_overrides",
+    "as_it_ran",
     "build_config",
     "config_help",
     "key",

@@ -12,9 +12,9 @@ from typing import Any
 
 import yaml
 
-from gsrl.config.methods import GSRL_DEFAULTS
+from gsrl.config.methods import EVAL_PLANNER_KEYS, GSRL_DEFAULTS
 from gsrl.config.schema import ConfigError, apply_overrides, schema_rows
-from gsrl.config.sections import TrainConfig
+from gsrl.config.sections import GSRLConfig, TrainConfig
 
 
 def parse_set_options(items: list[str]) -> dict[str, str]:
@@ -67,17 +67,41 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def user_config(file: str | Path | None = None, sets: list[str] | None = None,
-                **fields: Any) -> TrainConfig:
+def as_it_ran(recorded: dict[str, Any]) -> dict[str, Any]:
+    """A run's recorded configuration (its ``config.yaml``, or ``spec.json``'s ``config``)
+    completed as the run ran, for reading a record that an older gsrl wrote: a record without
+    the test-time planner's own keys (``gsrl.eval_waypoint_hops``, ...) planned with its
+    training waypoints' keys, so each missing one takes its twin's recorded value
+    (:data:`~gsrl.config.methods.EVAL_PLANNER_KEYS`), or the twin's default where the record
+    lacks even that. Without this, such a run would take today's env recipe for those keys.
+
+    :return: a copy; every other key as recorded
+    """
+    out = dict(recorded)
+    gsrl = out.get("gsrl")
+    if isinstance(gsrl, dict):
+        gsrl = out["gsrl"] = dict(gsrl)
+        defaults = GSRLConfig()
+        for own, trained in EVAL_PLANNER_KEYS.items():
+            value = gsrl.get(trained, getattr(defaults, trained))
+            if own not in gsrl and value is not None:
+                gsrl[own] = value
+    return out
+
+
+def user_config(file: str | Path | None = None, sets: list[str] | None = None, *,
+                record: bool = False, **fields: Any) -> TrainConfig:
     """What the user set, layered as :func:`build_config` does, with every key the user left
     out still empty (not resolved against the env); a ``maze`` is read and ``env`` set to its
-    id (:func:`resolve_maze`).
+    id (:func:`resolve_maze`). With ``record``, ``file`` is a run's ``config.yaml``, read
+    :func:`as_it_ran`.
 
     :raises ConfigError: a bad key or value, a malformed file or maze
     """
     config = TrainConfig()
     if file is not None:
-        config = apply_overrides(config, load_yaml(file))
+        data = load_yaml(file)
+        config = apply_overrides(config, as_it_ran(data) if record else data)
     explicit = {k: v for k, v in fields.items() if v is not None}
     if explicit:
         config = apply_overrides(config, explicit)
@@ -86,21 +110,22 @@ def user_config(file: str | Path | None = None, sets: list[str] | None = None,
     return resolve_maze(config).validate()
 
 
-def build_config(file: str | Path | None = None, sets: list[str] | None = None,
-                 **fields: Any) -> TrainConfig:
+def build_config(file: str | Path | None = None, sets: list[str] | None = None, *,
+                 record: bool = False, **fields: Any) -> TrainConfig:
     """Defaults, then the YAML ``file``, then explicit ``fields`` (CLI flags), then ``sets``;
     then the keys left empty are filled from the GSRL method and variant and the env's recipe
     (:func:`gsrl.resolve.resolve_config`, the path every run takes).
 
     :param file: optional YAML config file
     :param sets: ``key=value`` strings (``--set``)
+    :param record: ``file`` is a run's ``config.yaml``, read :func:`as_it_ran` (a resume)
     :param fields: explicit values (``None`` values are ignored)
     :return: the validated, resolved :class:`TrainConfig`
     :raises ConfigError: a bad key or value, a malformed file, an unknown env
     """
     from gsrl.resolve import resolve_config
 
-    return resolve_config(user_config(file, sets, **fields))
+    return resolve_config(user_config(file, sets, record=record, **fields))
 
 
 def resolve_maze(config: TrainConfig) -> TrainConfig:
