@@ -208,20 +208,17 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
                "(docs/results/fetchpush_obstacle)"),
     "ant": RecipeFamily(
         "ant", default=_ANT, paper=_ANT_PAPER, gsrl=_ANT_PLANNER,
-        result="not measured to learn with its defaults: HER on AntMaze-U (seed 0) is at "
-               "0.0 on the far task at every evaluation to 1M; HER's ant reaches "
-               "training goals 5-7.5 units of way off in 73-87% of episodes, round the wall "
-               "(way > 10) in 0-3%, and with hand-placed waypoints its policy reaches the far "
-               "goal in 3-6 of 10 (docs/results/antmaze_anchor_schedule); GSRL (seed 0) at 0.0 "
-               "at every evaluation to 1M with the mazes' test-time planner and its policy "
-               "alone, and 0.60 in 40 episodes of its final model with this family's planner "
-               "(the map's route kept off the wall, each waypoint passed within 1.0; a run "
-               "recorded without these keys: `gsrl eval RUN --set gsrl.eval_route_clearance=4 "
-               "--set gsrl.eval_route_clearance_radius=3 --set gsrl.eval_waypoint_reach=1 --set "
-               "gsrl.eval_waypoint_hops=3 --set gsrl.eval_waypoint_patience=0`); seed 1 to "
-               "600k: GSRL 0.30-0.40 with this planner from 400k, HER's policy with it on "
-               "its own map <= 0.10 (docs/results/antmaze_u_seed1_checkpoints); the paper "
-               "recipe: nothing moves at 70k (docs/results/antmaze_ufar_partial)"),
+        result="AntMaze-U's far task, 2 seeds x 1M: GSRL with this family's test-time planner "
+               "reaches 0.5 at 850k (seed 1) and by 1M (seed 0), its final models 0.68 and "
+               "0.60 in 40 episodes; its policy alone never; HER never (0.0 at every "
+               "evaluation to 1M; its policy with hand-placed waypoints 0.42-0.60) "
+               "(docs/results/antmaze_u_seed1_checkpoints, docs/results/"
+               "antmaze_anchor_schedule; the planner evaluated post hoc: a run recorded "
+               "without its keys: `gsrl eval RUN --set gsrl.eval_route_clearance=4 --set "
+               "gsrl.eval_route_clearance_radius=3 --set gsrl.eval_waypoint_reach=1 --set "
+               "gsrl.eval_waypoint_hops=3 --set gsrl.eval_waypoint_patience=0`); "
+               "AntMaze-U-Far and AntMaze-U-Obstacle not measured to 1M; the paper recipe: "
+               "nothing moves at 70k (docs/results/antmaze_ufar_partial)"),
     "generic": RecipeFamily(
         "generic", default=BASE, paper=BASE,
         result="not measured (the paper's updates with the HER benchmark's backbone)"),
