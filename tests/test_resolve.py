@@ -156,8 +156,8 @@ def test_antmaze_plans_at_test_time_with_its_own_planner_and_trains_as_the_metho
     """The ant family sets the default GSRL's test-time planner (waypoints 3 hops apart along
     the route kept off the wall, each passed within 1.0, no patience) and leaves the training
     waypoints the method's; a user's key and the paper's method win over it; on the mazes the
-    test-time planner takes the training waypoints' keys; a run recorded without the planner's
-    own keys is read back as it planned."""
+    test-time planner takes the training waypoints' keys; other algorithms' configurations keep
+    the method's values, since they do not plan with them."""
     ant = build_config(None, ["env=AntMaze-U"]).gsrl
     assert (ant.eval_waypoint_hops, ant.eval_route_clearance, ant.eval_route_clearance_radius,
             ant.eval_waypoint_reach, ant.eval_waypoint_patience) == (3, 4.0, 3, 1.0, 0)
@@ -169,6 +169,9 @@ def test_antmaze_plans_at_test_time_with_its_own_planner_and_trains_as_the_metho
     paper = build_config(None, ["env=AntMaze-U", "gsrl.method=paper"]).gsrl
     assert (paper.eval_waypoints, paper.eval_waypoint_patience, paper.eval_waypoint_hops) == (
         False, 0, 0)
+    her = build_config(None, ["env=AntMaze-U", "algo=her"]).gsrl   # HER does not plan
+    assert (her.eval_waypoint_hops, her.eval_route_clearance, her.eval_waypoint_patience) == (
+        8, 0.0, 25)
     maze = build_config(None, ["env=PointMaze-U-Far", "gsrl.waypoint_hops=4",
                                "gsrl.waypoint_reach=0.5"]).gsrl
     assert (maze.eval_waypoint_hops, maze.eval_route_clearance, maze.eval_route_clearance_radius,

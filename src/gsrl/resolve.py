@@ -8,7 +8,7 @@ a ``gsrl.variant`` may set. :func:`resolve_config` fills every one of them, in t
 
 1. what the user set (config file, CLI flags, ``--set``, or the dataclass in Python);
 2. the GSRL ablation setting named by ``gsrl.variant`` (:data:`gsrl.config.VARIANTS`), then,
-   for the default method, the env family's GSRL keys
+   for a GSRL run of the default method, the env family's GSRL keys
    (:attr:`gsrl.envs.recipes.RecipeFamily.gsrl`), then the GSRL method's keys
    (``gsrl.method``, :data:`gsrl.config.METHODS`), then :data:`gsrl.config.GSRL_DEFAULTS`; a
    test-time planner key left empty (:data:`gsrl.config.EVAL_PLANNER_KEYS`) takes its
@@ -90,7 +90,8 @@ def resolve_config(config: TrainConfig, preset: EnvPreset | None = None, *,
         else:
             fill[key] = BASE[key]
     method = config.gsrl.method_of()
-    own = FAMILIES[family].gsrl if method == "default" else {}
+    # the family's GSRL keys are its test-time planner's: other algorithms do not plan with them
+    own = FAMILIES[family].gsrl if method == "default" and config.algo == "gsrl" else {}
     layers = (config.gsrl.variant_keys(), own, METHODS[method], GSRL_DEFAULTS)
     gsrl: dict[str, Any] = {
         key: next(layer[key] for layer in layers if key in layer)

@@ -14,8 +14,9 @@ A recipe is a mapping of :class:`~gsrl.config.TrainConfig` keys. A user's config
 ``--set`` overrides it key by key; keys a recipe leaves out come from :data:`BASE`, and the
 episode lengths a recipe leaves out are the env preset's (F.2's 200 / 500, longer for a custom
 maze with a longer corridor). A family may also set keys of the default GSRL method
-(:attr:`RecipeFamily.gsrl`: AntMaze's test-time planner), which the paper's method does not
-take. :func:`gsrl.resolve.resolve_config` applies all of this.
+(:attr:`RecipeFamily.gsrl`: AntMaze's test-time planner), which GSRL runs of the default
+method take (the paper's method and the other algorithms do not plan with them).
+:func:`gsrl.resolve.resolve_config` applies all of this.
 
 Each family also carries its measured result, one line, shown by ``gsrl envs``.
 """
@@ -80,9 +81,9 @@ class RecipeFamily:
     :param default: the settings measured to learn here (keys of :data:`RECIPE_KEYS`)
     :param paper: the paper's settings (App. F.2/F.3)
     :param result: the default recipe's measured result, one line with its results folder
-    :param gsrl: keys of ``gsrl.method=default`` on this family (under either recipe; a user's
-        ``gsrl.*`` value and a ``gsrl.variant``'s override them, ``gsrl.method=paper`` ignores
-        them)
+    :param gsrl: keys of ``gsrl.method=default`` on this family, taken by GSRL runs (under
+        either recipe; a user's ``gsrl.*`` value and a ``gsrl.variant``'s override them;
+        ``gsrl.method=paper`` and the other algorithms ignore them)
     """
 
     name: str
