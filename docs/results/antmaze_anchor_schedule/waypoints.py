@@ -101,8 +101,9 @@ def main() -> None:
           f"map of {len(feed.graph)} nodes")
     print("| given | success | final distance to the goal (mean) | hand waypoints passed (mean) |")
     print("| --- | --- | --- | --- |")
-    rows = [] if args.map_only else [("the goal alone", (), None),
-                                     ("hand waypoints round the wall", ROUTE, None)]
+    rows = [] if args.map_only else [("the goal alone", (), None)]
+    if not args.map_only and not config.env.endswith("Obstacle"):   # ROUTE crosses the block
+        rows.append(("hand waypoints round the wall", ROUTE, None))
     settings = [(c, r) for c in args.clearance for r in (args.radius if c else [1])]
     rows += [(f"the map's waypoints, {h} hops apart, patience {p}"
               + (f", clearance {c:g} within {r}" if c else "")
