@@ -125,12 +125,11 @@ def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 def config_differences(recorded: dict[str, Any], planned: dict[str, Any]) -> list[str]:
     """``key: old -> new`` for keys present in both configs whose values differ (keys only one
     side knows, e.g. added by a newer gsrl, and :data:`IGNORED_FOR_RESUME` are not compared).
-    A GSRL run's record is read as the run ran (:func:`~gsrl.config.as_it_ran`: the test-time
-    planner's keys of a run recorded without them are its training keys); other algorithms do
-    not plan with them. ``backbone`` ``auto`` and a key recorded empty (a plan written before
-    configurations were resolved) match whatever they resolve to."""
-    ran = as_it_ran(recorded) if recorded.get("algo") == "gsrl" else recorded
-    a, b = _flatten(ran), _flatten(planned)
+    The record is read as the run ran (:func:`~gsrl.config.as_it_ran`: the test-time planner's
+    keys of a run recorded without them are its training keys). ``backbone`` ``auto`` and a key
+    recorded empty (a plan written before configurations were resolved) match whatever they
+    resolve to."""
+    a, b = _flatten(as_it_ran(recorded)), _flatten(planned)
     diffs = []
     for key in sorted(set(a) & set(b)):
         if key in IGNORED_FOR_RESUME or a[key] == b[key]:
