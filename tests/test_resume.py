@@ -89,6 +89,8 @@ def test_resumed_run_matches_the_uninterrupted_one(runs: Any, tmp_path: Path, al
     crashed = tmp_path / "crashed"
     crash_after_first_checkpoint(full, crashed)
     train(tiny(algo, env), crashed, echo=False, resume=True)
+    # the resume writes its checkpoints where the uninterrupted run did, none extra
+    assert [int(p.name.split("_")[1]) for p in list_checkpoints(crashed)] == steps
     assert logged_rows(crashed) == logged_rows(full)   # no duplicated or missing rows, same values
     a, b = np.load(full / "evaluations.npz"), np.load(crashed / "evaluations.npz")
     for key in a.files:

@@ -299,16 +299,20 @@ class RunCheckpointer(BaseCallback):
                            "excluded": dict(logger.name_to_excluded)},
                 "rngs": _global_rngs()}
         rest_tree, rest_arrays, rest_tensors = tree_state.capture(rest, prefix="run")
+        step = int(model.num_timesteps)
+        next_due = self.next_due
+        if next_due is not None:   # the next one due after this, as a resume must see it
+            while next_due <= step:
+                next_due += self.every
         state = {"model": model_json, "buffer": buffer_json, "episode": episode_tree,
                  "run": rest_tree, "callbacks": self.parts.callback_state(),
-                 "checkpointer": {"next_due": self.next_due},
+                 "checkpointer": {"next_due": next_due},
                  "csv_rows": count_csv_rows(self.run_dir / "progress.csv"),
                  "elapsed": self.elapsed(),
                  # the budget of the learn() call that wrote it (see finishes_run)
                  "target_steps": int(getattr(model, "_total_timesteps", 0))}
         all_arrays = {**arrays, **buffer_arrays, **rest_arrays}
         all_tensors = {"model": model_torch, "episode": tensors, "run": rest_tensors}
-        step = int(model.num_timesteps)
         try:
             path = write_checkpoint(self.run_dir, step, self.meta, state, all_arrays,
                                     all_tensors, keep=self.keep)
@@ -318,9 +322,7 @@ class RunCheckpointer(BaseCallback):
                                 ) from None
         self.written.append(path)
         self.pending = None
-        if self.next_due is not None:
-            while self.next_due <= step:
-                self.next_due += self.every
+        self.next_due = next_due
         if self.on_save is not None:
             self.on_save(path)
         return path
