@@ -230,10 +230,10 @@ def test_antmaze_obstacle_layout() -> None:
         env.reset(options={"start": (8.0, 4.0)})
 
 
-def _push_ant(env_id: str, force: float = 10.0, steps: int = 100) -> np.ndarray:
-    """Push the ant's torso up the connecting corridor (x = 8) with a constant force."""
+def _push_ant(env_id: str, force: float = 10.0, steps: int = 100, x: float = 8.0) -> np.ndarray:
+    """Push the ant's torso up the connecting corridor (at ``x``) with a constant force."""
     env = make_env(env_id)
-    obs, _ = env.reset(seed=0, options={"start": (8.0, 1.0), "goal": (8.0, 8.0)})
+    obs, _ = env.reset(seed=0, options={"start": (x, 1.0), "goal": (8.0, 8.0)})
     base = env.unwrapped
     base.data.xfrc_applied[base.model.body("torso").id, 1] = force
     track = []
@@ -248,6 +248,12 @@ def test_the_obstacle_stops_the_ant() -> None:
     assert free[:, 1].max() > OBSTACLE[3] + 1.0  # without the block the push crosses y = 4.5
     assert blocked[:, 1].max() < OBSTACLE[1] - 0.25  # the torso (radius 0.25) stops before it
     assert np.abs(blocked[-20:, 1] - blocked[-1, 1]).max() < 0.05  # and stays stopped
+    # the way round it: pushed up the middle of either 1.5-wide gap, the ant gets past it;
+    # 0.25 off the middle its legs catch the block
+    for middle in (OBSTACLE[0] - 0.75, OBSTACLE[2] + 0.75):
+        assert _push_ant("AntMaze-U-Obstacle", steps=150, x=middle)[:, 1].max() > OBSTACLE[3] + 1.0
+        assert _push_ant("AntMaze-U-Obstacle", steps=150, x=middle + 0.25 * np.sign(
+            8.0 - middle))[:, 1].max() < OBSTACLE[1]
 
 
 # ---------------------------------------------------------------------- FetchPush

@@ -17,12 +17,16 @@ the fewest hops or, with ``--clearance C``, the map's cheapest way with a cell a
 costing up to ``C`` extra hops (``gsrl.route_clearance``), its surroundings counted within
 ``--radius`` cells (``gsrl.route_clearance_radius``); with ``--reach D`` each of the map's
 waypoints is fixed and passed within ``D`` of it, the next ``hops`` further along the route
-(``gsrl.waypoint_reach``; 0: the graph rule).
+(``gsrl.waypoint_reach``; 0: the graph rule). With ``--where``, a second table says how far
+along the U the episodes ended: the final position projected on the corridors' centre line
+``(0, 0) - (8, 0) - (8, 8) - (0, 8)`` (24 long; the far goal at 24, AntMaze-U-Obstacle's block at
+12), and the share of episodes ending past its middle.
 """
 
 from __future__ import annotations
 
 import argparse
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +42,20 @@ from gsrl.train import episode_length
 from gsrl.video import run_graph_feed
 
 ROUTE = ((4.0, 0.0), (8.0, 0.0), (8.0, 4.0), (8.0, 8.0), (4.0, 8.0))
+CENTRE_LINE = np.array([(0.0, 0.0), (8.0, 0.0), (8.0, 8.0), (0.0, 8.0)])
+
+
+def along_u(xy: np.ndarray) -> float:
+    """How far along :data:`CENTRE_LINE` the point nearest to ``xy`` lies (0 at the start)."""
+    best, done = (np.inf, 0.0), 0.0
+    for a, b in pairwise(CENTRE_LINE):
+        length = float(np.linalg.norm(b - a))
+        t = float(np.clip(np.dot(xy - a, b - a) / length ** 2, 0.0, 1.0))
+        gap = float(np.linalg.norm(xy - (a + t * (b - a))))
+        if gap < best[0]:
+            best = (gap, done + t * length)
+        done += length
+    return best[1]
 
 
 def load_policy(run: str):
@@ -49,8 +67,9 @@ def load_policy(run: str):
 
 
 def play(config, model, norm, seed: int, route: tuple[tuple[float, float], ...],
-         switch: float, planner=None) -> tuple[bool, float, int]:
-    """One evaluation episode; returns (success, final distance to the goal, waypoints passed).
+         switch: float, planner=None) -> tuple[bool, float, int, float]:
+    """One evaluation episode; returns (success, final distance to the goal, waypoints passed,
+    final position along the U: :func:`along_u`).
     ``planner``: an env wrapper that gives the waypoints instead of ``route``."""
     env = make_env(config.env, evaluation=True, **episode_length(config, evaluation=True))
     if planner is not None:
@@ -73,7 +92,8 @@ def play(config, model, norm, seed: int, route: tuple[tuple[float, float], ...],
         done = terminated or truncated
     env.close()
     distance = float(np.linalg.norm(obs["achieved_goal"] - goal))
-    return bool(info.get("is_success", False)), distance, passed
+    return (bool(info.get("is_success", False)), distance, passed,
+            along_u(np.asarray(obs["achieved_goal"], dtype=np.float64)[:2]))
 
 
 def main() -> None:
@@ -93,6 +113,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1000, help="first episode's seed")
     parser.add_argument("--map-only", action="store_true",
                         help="only the map's waypoints (not the goal alone and the hand route)")
+    parser.add_argument("--where", action="store_true",
+                        help="also a table of how far along the U the episodes ended")
     args = parser.parse_args()
     name, config, model, norm = load_policy(args.run)
     feed = run_graph_feed(args.run)
@@ -112,12 +134,22 @@ def main() -> None:
                   env, feed, h, relabel_reward=False, patience=p, clearance=c, radius=r,
                   reach=d))
              for d in args.reach for c, r in settings for h in spacings for p in args.patience]
+    where = []
     for label, route, planner in rows:
         out = [play(config, model, norm, args.seed + e, route, args.switch, planner)
                for e in range(args.episodes)]
         passed = f"{np.mean([o[2] for o in out]):.1f}" if route else ""
         print(f"| {label} | {np.mean([o[0] for o in out]):.2f} | "
               f"{np.mean([o[1] for o in out]):.2f} | {passed} |")
+        where.append((label, np.array([o[3] for o in out])))
+    if args.where:
+        length = float(along_u(CENTRE_LINE[-1]))
+        print(f"\n| given | final position along the U (of {length:g}): mean | median | "
+              "ending past the middle | each episode |")
+        print("| --- | --- | --- | --- | --- |")
+        for label, at in where:
+            print(f"| {label} | {at.mean():.1f} | {np.median(at):.1f} | "
+                  f"{np.mean(at > length / 2):.2f} | {' '.join(f'{a:.0f}' for a in at)} |")
 
 
 if __name__ == "__main__":
