@@ -17,7 +17,8 @@ the fewest hops or, with ``--clearance C``, the map's cheapest way with a cell a
 costing up to ``C`` extra hops (``gsrl.route_clearance``), its surroundings counted within
 ``--radius`` cells (``gsrl.route_clearance_radius``); with ``--reach D`` each of the map's
 waypoints is fixed and passed within ``D`` of it, the next ``hops`` further along the route
-(``gsrl.waypoint_reach``; 0: the graph rule). With ``--where``, a second table says how far
+(``gsrl.waypoint_reach``; 0: the graph rule). ``--route X,Y ...`` gives hand waypoints of your own
+instead of the corridors' centres. With ``--where``, a second table says how far
 along the U the episodes ended: the final position projected on the corridors' centre line
 ``(0, 0) - (8, 0) - (8, 8) - (0, 8)`` (24 long; the far goal at 24, AntMaze-U-Obstacle's block at
 12), and the share of episodes ending past its middle.
@@ -113,6 +114,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1000, help="first episode's seed")
     parser.add_argument("--map-only", action="store_true",
                         help="only the map's waypoints (not the goal alone and the hand route)")
+    parser.add_argument("--route", nargs="*", default=None, metavar="X,Y",
+                        help="hand waypoints instead of the corridors' centres (e.g. a way "
+                             "round AntMaze-U-Obstacle's block)")
     parser.add_argument("--where", action="store_true",
                         help="also a table of how far along the U the episodes ended")
     args = parser.parse_args()
@@ -124,7 +128,10 @@ def main() -> None:
     print("| given | success | final distance to the goal (mean) | hand waypoints passed (mean) |")
     print("| --- | --- | --- | --- |")
     rows = [] if args.map_only else [("the goal alone", (), None)]
-    if not args.map_only and not config.env.endswith("Obstacle"):   # ROUTE crosses the block
+    if args.route is not None:
+        route = tuple(tuple(float(v) for v in w.split(",")) for w in args.route)
+        rows.append(("hand waypoints " + " ".join(args.route), route, None))
+    elif not args.map_only and not config.env.endswith("Obstacle"):   # ROUTE crosses the block
         rows.append(("hand waypoints round the wall", ROUTE, None))
     settings = [(c, r) for c in args.clearance for r in (args.radius if c else [1])]
     rows += [(f"the map's waypoints, {h} hops apart, patience {p}"
