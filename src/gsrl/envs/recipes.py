@@ -218,7 +218,9 @@ FAMILIES: Mapping[str, RecipeFamily] = MappingProxyType({
                "without its keys: `gsrl eval RUN --set gsrl.eval_route_clearance=4 --set "
                "gsrl.eval_route_clearance_radius=3 --set gsrl.eval_waypoint_reach=1 --set "
                "gsrl.eval_waypoint_hops=3 --set gsrl.eval_waypoint_patience=0`); "
-               "AntMaze-U-Far and AntMaze-U-Obstacle not measured to 1M; the paper recipe: "
+               "AntMaze-U-Obstacle, 1 seed x 1M: neither learns it (0.0; the ant passes the "
+               "block in 9 of 10,185 training episodes, docs/results/"
+               "antmaze_u_obstacle_seed0); AntMaze-U-Far not measured to 1M; the paper recipe: "
                "nothing moves at 70k (docs/results/antmaze_ufar_partial)"),
     "generic": RecipeFamily(
         "generic", default=BASE, paper=BASE,
