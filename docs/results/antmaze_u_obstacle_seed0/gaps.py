@@ -18,8 +18,10 @@ import numpy as np
 import gsrl.envs.robotics.ant_maze as ant_maze
 from gsrl.envs.presets import make_env
 
-LAYOUTS = {"the env's: centred, x 7.5-8.5": (7.5, 3.5, 8.5, 4.5),
-           "against the outer wall, x 9-10": (9.0, 3.5, 10.0, 4.5)}
+WALL_LAYOUT = (9.0, 3.5, 10.0, 4.5)
+"""The 1 x 1 block against the connecting corridor's outer wall (for comparison only)."""
+LAYOUTS = {"the env's: centred, x 7.5-8.5": ant_maze.OBSTACLE,
+           "against the outer wall, x 9-10": WALL_LAYOUT}
 XS = np.arange(6.5, 9.76, 0.25)
 
 

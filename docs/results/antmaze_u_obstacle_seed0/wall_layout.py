@@ -13,9 +13,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from gaps import WALL_LAYOUT
+
 import gsrl.envs.robotics.ant_maze as ant_maze
 
-ant_maze.OBSTACLE = (9.0, 3.5, 10.0, 4.5)
+ant_maze.OBSTACLE = WALL_LAYOUT
 sys.path.insert(0, str(Path(__file__).parent.parent / "antmaze_anchor_schedule"))
 import waypoints  # noqa: E402
 
